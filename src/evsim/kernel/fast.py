@@ -510,24 +510,50 @@ def _voltage_ratio(P, j, o, u_bus, W):
     return ratio if P[(ENV_VSCALE + o) * W + j] != 0.0 else 1.0
 
 
+#: Segments a block of lanes sums per pass (see :func:`_ramps`).
+RAMP_CHUNK = 4
+
+
+@njit(inline="always", **_JIT)
+def _ramp(P, soc, i, x0, slope, width, j, W):
+    """slope_i·clamp(SOC − x_i, 0, width_i) of lane ``j`` (0 for a segment past the table)."""
+    return P[(slope + i) * W + j] * min(max(soc - P[(x0 + i) * W + j], 0.0),
+                                        P[(width + i) * W + j])
+
+
 @njit(inline="always", **_JIT)
 def _ramps(P, X, T, y, x0, slope, width, n, W):
     """T[y] += Σ slope·clamp(SOC − x_i, 0, width_i) over the first ``n`` segments of a table,
-    in segment order for every lane. A block of lanes runs the segments outside and the lanes
-    inside (packed SIMD); a block of one sums in a register (the same additions in the same
-    order, without a store and a load between them)."""
+    in segment order for every lane (the table's room is ``width − x0`` segments).
+
+    A block of one sums in a register. A block of lanes sums :data:`RAMP_CHUNK` segments per
+    pass of a lane loop, the lanes innermost (packed SIMD), the running sums kept in registers
+    within a pass: with one segment per pass LLVM unrolled the short lane loop and, unable to
+    tell the sums in T from the table in P, left it scalar, loading and storing every sum once
+    per segment (measured ≈ 19 % of the kernel's time). The last pass runs past ``n`` into the
+    padding, whose segments are zero (x, width and slope 0), so it adds +0.0 and every lane's
+    sum is the one-lane sum bit for bit. The passes are bounded by the table's room (a
+    multiple of the chunk) as well as by ``n``: that lets LLVM prove every index non-negative,
+    without which it keeps numba's negative-index wrap-around and loads the table by gathers.
+    """
     if W == 1:
         soc = X[S.SOC]
         acc = T[y]
         for i in range(n):
-            acc += P[slope + i] * min(max(soc - P[x0 + i], 0.0), P[width + i])
+            acc += _ramp(P, soc, i, x0, slope, width, 0, 1)
         T[y] = acc
     else:
-        for i in range(n):
+        passes = min((n + RAMP_CHUNK - 1) // RAMP_CHUNK, (width - x0) // RAMP_CHUNK)
+        for c in range(passes):
+            i = c * RAMP_CHUNK
             for j in range(W):
-                x = X[S.SOC * W + j] - P[(x0 + i) * W + j]
-                T[y * W + j] += P[(slope + i) * W + j] * min(max(x, 0.0),
-                                                            P[(width + i) * W + j])
+                soc = X[S.SOC * W + j]
+                acc = T[y * W + j]
+                acc += _ramp(P, soc, i, x0, slope, width, j, W)
+                acc += _ramp(P, soc, i + 1, x0, slope, width, j, W)
+                acc += _ramp(P, soc, i + 2, x0, slope, width, j, W)
+                acc += _ramp(P, soc, i + 3, x0, slope, width, j, W)
+                T[y * W + j] = acc
 
 
 @njit(inline="always", **_JIT)
@@ -794,6 +820,12 @@ def _step_lanes(P, X, T, B, dt, target, c, sn, inv_c, n_ocv, n_chg, wt):
     if n_limited:
         _bisect(P, X, T, B, dt, inv_dt, wt)
     # --- accumulate (step.accumulate) and the trace statistics (step.note_trace) ---
+    # Three lane loops rather than one: a single loop touching every accumulator has so many
+    # distinct addresses that LLVM gives up grouping its run-time alias checks and leaves the
+    # loop scalar (measured: it was ≈ 40 % of the kernel's time). Each lane computes the same
+    # operations in the same order either way, so the results are unchanged bit for bit.
+    # B[0…3] carry the battery solve (current, terminal voltage, chemical power, loss) from
+    # the first loop to the others and to a recording.
     for j in range(W):
         alive = T[ALIVE * W + j] != 0.0
         p_term = T[PTERM * W + j]
@@ -804,7 +836,6 @@ def _step_lanes(P, X, T, B, dt, target, c, sn, inv_c, n_ocv, n_chg, wt):
         X[S.END_REASON * W + j] = END_BATTERY_EXHAUSTED if alive & out else x
         go = alive & (not out)
         T[ALIVE * W + j] = 1.0 if go else 0.0
-        v0 = T[V0 * W + j]
         soc = X[S.SOC * W + j]
         ocv = T[OCV * W + j]
         res = P[B_R * W + j]
@@ -818,12 +849,18 @@ def _step_lanes(P, X, T, B, dt, target, c, sn, inv_c, n_ocv, n_chg, wt):
         i_chem = current * (inv_eff if current >= 0.0 else eff)
         soc1 = soc - i_chem * dt * P[B_INV_CAP_AS * W + j]
         soc1 = min(max(soc1, soc_min), soc_max) if soc1 != soc else soc1
-        p_chem = ocv * i_chem
-        p_loss = res * current * current + ocv * (i_chem - current)
+        X[S.SOC * W + j] = soc1 if go else soc
+        B[0 * W + j] = current
+        B[1 * W + j] = v_term
+        B[2 * W + j] = ocv * i_chem
+        B[3 * W + j] = res * current * current + ocv * (i_chem - current)
+    for j in range(W):
+        go = T[ALIVE * W + j] != 0.0
+        p_term = T[PTERM * W + j]
+        p_chem = B[2 * W + j]
+        v0 = T[V0 * W + j]
         v1 = T[V1 * W + j]
         dx = 0.5 * (v0 + v1) * dt
-        t0 = X[S.TIME_S * W + j]
-        t1 = t0 + dt
         f_front = T[RF * W + j]
         f_rear = T[RR * W + j]
         aux = P[AUX_W * W + j]
@@ -835,7 +872,7 @@ def _step_lanes(P, X, T, B, dt, target, c, sn, inv_c, n_ocv, n_chg, wt):
         x = X[S.E_TERMINAL * W + j]
         X[S.E_TERMINAL * W + j] = x + p_term * dt if go else x
         x = X[S.E_BATTERY_LOSS * W + j]
-        X[S.E_BATTERY_LOSS * W + j] = x + p_loss * dt if go else x
+        X[S.E_BATTERY_LOSS * W + j] = x + B[3 * W + j] * dt if go else x
         x = X[S.E_AUX * W + j]
         X[S.E_AUX * W + j] = x + aux * dt if go else x
         x = X[S.E_MOTOR_LOSS_FRONT * W + j]
@@ -868,6 +905,16 @@ def _step_lanes(P, X, T, B, dt, target, c, sn, inv_c, n_ocv, n_chg, wt):
         X[S.E_REGEN_DC * W + j] = x - (min(pe_f, 0.0) + min(pe_r, 0.0)) * dt if go else x
         x = X[S.E_DISCHARGE * W + j]
         X[S.E_DISCHARGE * W + j] = x + max(p_chem, 0.0) * dt if go else x
+    for j in range(W):
+        go = T[ALIVE * W + j] != 0.0
+        p_term = T[PTERM * W + j]
+        current = B[0 * W + j]
+        v_term = B[1 * W + j]
+        v0 = T[V0 * W + j]
+        v1 = T[V1 * W + j]
+        dx = 0.5 * (v0 + v1) * dt
+        t0 = X[S.TIME_S * W + j]
+        t1 = t0 + dt
         x = X[S.CURRENT_MAX_A * W + j]
         X[S.CURRENT_MAX_A * W + j] = max(x, current) if go else x
         x = X[S.CURRENT_MIN_A * W + j]
@@ -889,8 +936,6 @@ def _step_lanes(P, X, T, B, dt, target, c, sn, inv_c, n_ocv, n_chg, wt):
         X[S.SPEED_MPS * W + j] = v1 if go else x
         x = X[S.DISTANCE_M * W + j]
         X[S.DISTANCE_M * W + j] = x + dx if go else x
-        x = X[S.SOC * W + j]
-        X[S.SOC * W + j] = soc1 if go else x
         x = X[S.ACCEL_MPS2 * W + j]
         X[S.ACCEL_MPS2 * W + j] = (v1 - v0) * inv_dt if go else x
         x = X[S.TIME_S * W + j]
@@ -914,11 +959,7 @@ def _step_lanes(P, X, T, B, dt, target, c, sn, inv_c, n_ocv, n_chg, wt):
         X[S.N_PEDAL_SATURATED * W + j] = x + 1.0 if sat else x
         x = X[S.T_PEDAL_SATURATED * W + j]
         X[S.T_PEDAL_SATURATED * W + j] = t0 if first else x
-        # what a recording needs, besides the lane values
-        B[0 * W + j] = current
-        B[1 * W + j] = v_term
-        B[2 * W + j] = p_chem
-        B[3 * W + j] = p_loss
+        # what a recording needs, besides the lane values and B[0…3]
         B[4 * W + j] = float(flags | (FLAG_PEDAL_SATURATED if sat else 0))
 
 
