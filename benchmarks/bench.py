@@ -409,15 +409,16 @@ def add_ratios(r: dict) -> None:
     for key in ("api", "api_record", "kernel"):
         r["single"][key]["ratio_vs_fastsim"] = t_fs / r["single"][key]["median_s"]
     r["single"]["by_name"]["ratio_vs_fastsim"] = t_fs / r["single"]["by_name"]["median_s"]
-    for b in r["batch"]["rows"]:
-        b["ratio_vs_fastsim_loop"] = b["vehicle_cycles_per_s"] * t_fs
-    rc = r["run_cycles"]
-    rc["ratio_vs_fastsim_loop"] = rc["vehicle_cycles_per_s"] * t_fs
-    same = [b for b in r["batch"]["rows"] if b["n"] == rc["n"]]
-    if same:  # where run_cycles' time goes, from the kernel-only figures at the same N
-        rc["build_params_s"] = same[0]["build_params_s"]
-        rc["kernel_s"] = same[0]["kernel_s"]
-        rc["summaries_s"] = rc["rest_s"] - rc["build_params_s"]
+    for bkey, rkey in (("batch", "run_cycles"), ("batch_preset", "run_cycles_preset")):
+        for b in r[bkey]["rows"]:
+            b["ratio_vs_fastsim_loop"] = b["vehicle_cycles_per_s"] * t_fs
+        rc = r[rkey]
+        rc["ratio_vs_fastsim_loop"] = rc["vehicle_cycles_per_s"] * t_fs
+        same = [b for b in r[bkey]["rows"] if b["n"] == rc["n"]]
+        if same:  # where run_cycles' time goes, from the kernel-only figures at the same N
+            rc["build_params_s"] = same[0]["build_params_s"]
+            rc["kernel_s"] = same[0]["kernel_s"]
+            rc["summaries_s"] = rc["rest_s"] - rc["build_params_s"]
     # what the ratio targets mean per step, given FASTSim's time in this run
     n_steps = r["fastsim"]["n_steps"]
     cores = r["machine"]["numba_threads"]
@@ -486,8 +487,17 @@ n = int(sys.argv[1])
 t0 = time.perf_counter()
 res = run_cycles("vf8-eco", {"body.mass_kg": np.linspace(2200.0, 3100.0, n)}, ["udds"])
 wall = time.perf_counter() - t0
+# VmHWM: the peak of this process's own memory. ru_maxrss is not that on Linux: exec keeps the
+# high-water mark of the process it replaced, so a child of a large benchmark process would
+# report the parent's size (measured: 1.5 GB reported for a 0.33 GB run).
+peak_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+try:
+    with open("/proc/self/status") as f:
+        peak_mb = next(int(ln.split()[1]) for ln in f if ln.startswith("VmHWM:")) / 1024.0
+except (OSError, StopIteration, ValueError):
+    pass
 print("BENCH_RSS " + json.dumps({"n": n, "rows": len(res.summary), "wall_s": wall,
-      "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0}))
+      "peak_rss_mb": peak_mb}))
 """
 
 
@@ -628,34 +638,37 @@ def results_table(r: dict) -> list[dict]:
                      "vs_fastsim": f"{x['ratio_vs_fastsim']:.1f}x",
                      "target": f">= {TARGET_SINGLE_RATIO:g}x",
                      "status": status(x["ratio_vs_fastsim"] >= TARGET_SINGLE_RATIO)})
-    for b in r["batch"]["rows"]:
-        rows.append({"metric": f"batch kernel N = {b['n']:,} ({b['threads_used']} thr)",
-                     "value": f"{b['vehicle_cycles_per_s']:,.0f} veh-cycles/s",
-                     "vs_fastsim": f"{b['ratio_vs_fastsim_loop']:.0f}x",
+    for bkey, rkey, car in (("batch_preset", "run_cycles_preset", "vf8-eco, vectorised"),
+                            ("batch", "run_cycles", "FASTSim's car, scalar step")):
+        for b in r[bkey]["rows"]:
+            rows.append({"metric": f"batch kernel ({car}) N = {b['n']:,} ({b['threads_used']} thr)",
+                         "value": f"{b['vehicle_cycles_per_s']:,.0f} veh-cycles/s",
+                         "vs_fastsim": f"{b['ratio_vs_fastsim_loop']:.0f}x",
+                         "target": f">= {TARGET_BATCH_RATIO:g}x",
+                         "status": status(b["ratio_vs_fastsim_loop"] >= TARGET_BATCH_RATIO)})
+        for b in r[bkey]["rows"]:
+            rows.append({"metric": f"ns per vehicle-time-step ({car}), N = {b['n']:,}",
+                         "value": f"{b['ns_per_step_per_core']:.1f} per core "
+                                  f"({b['ns_per_step_aggregate']:.1f} aggregate; "
+                                  f"{b['ns_per_step_cpu_time']:.1f} of CPU time)",
+                         "vs_fastsim": f"{fs['ns_per_step'] / b['ns_per_step_aggregate']:.0f}x",
+                         "target": f"<= {TARGET_NS_PER_CORE:g} of CPU time",
+                         "status": status(b["ns_per_step_cpu_time"] <= TARGET_NS_PER_CORE)})
+        for b in r[bkey]["rows"]:
+            rows.append({"metric": f"`build_params` ({car}), N = {b['n']:,} (mass variants)",
+                         "value": f"{b['build_params_s'] * 1e3:.1f} ms "
+                                  f"({b['build_params_s'] / b['n'] * 1e6:.1f} µs/variant)",
+                         "vs_fastsim": "", "target": "", "status": ""})
+        rc = r[rkey]
+        rows.append({"metric": f"`run_cycles` end to end ({car}), N = {rc['n']:,} "
+                               "(summaries included)",
+                     "value": f"{rc['vehicle_cycles_per_s']:,.0f} veh-cycles/s "
+                              f"({rc['wall_s']:.2f} s: kernel {rc['kernel_in_call_s']:.2f} s, rest "
+                              f"{rc['rest_s']:.2f} s; CPU share {rc['cpu_share']:.2f}, load "
+                              f"{rc['loadavg'][0]})",
+                     "vs_fastsim": f"{rc['ratio_vs_fastsim_loop']:.0f}x",
                      "target": f">= {TARGET_BATCH_RATIO:g}x",
-                     "status": status(b["ratio_vs_fastsim_loop"] >= TARGET_BATCH_RATIO)})
-    for b in r["batch"]["rows"]:
-        rows.append({"metric": f"ns per vehicle-time-step, N = {b['n']:,}",
-                     "value": f"{b['ns_per_step_per_core']:.1f} per core "
-                              f"({b['ns_per_step_aggregate']:.1f} aggregate; "
-                              f"{b['ns_per_step_cpu_time']:.1f} of CPU time)",
-                     "vs_fastsim": f"{fs['ns_per_step'] / b['ns_per_step_aggregate']:.0f}x",
-                     "target": f"<= {TARGET_NS_PER_CORE:g} of CPU time",
-                     "status": status(b["ns_per_step_cpu_time"] <= TARGET_NS_PER_CORE)})
-    for b in r["batch"]["rows"]:
-        rows.append({"metric": f"`build_params`, N = {b['n']:,} (mass variants)",
-                     "value": f"{b['build_params_s'] * 1e3:.1f} ms "
-                              f"({b['build_params_s'] / b['n'] * 1e6:.1f} µs/variant)",
-                     "vs_fastsim": "", "target": "", "status": ""})
-    rc = r["run_cycles"]
-    rows.append({"metric": f"`run_cycles` end to end, N = {rc['n']:,} (summaries included)",
-                 "value": f"{rc['vehicle_cycles_per_s']:,.0f} veh-cycles/s "
-                          f"({rc['wall_s']:.2f} s: kernel {rc['kernel_in_call_s']:.2f} s, rest "
-                          f"{rc['rest_s']:.2f} s; CPU share {rc['cpu_share']:.2f}, load "
-                          f"{rc['loadavg'][0]})",
-                 "vs_fastsim": f"{rc['ratio_vs_fastsim_loop']:.0f}x",
-                 "target": f">= {TARGET_BATCH_RATIO:g}x",
-                 "status": status(rc["ratio_vs_fastsim_loop"] >= TARGET_BATCH_RATIO)})
+                     "status": status(rc["ratio_vs_fastsim_loop"] >= TARGET_BATCH_RATIO)})
     cv = r["csv"]
     rows.append({"metric": f"load a {cv['rows']:,}-row cycle CSV ({cv['bytes'] / 1e6:.0f} MB)",
                  "value": f"{cv['median_s']:.2f} s (median of {cv['repeats']}; CPU share "
@@ -722,9 +735,7 @@ def markdown(rows: list[dict]) -> str:
 
 def headline(r: dict) -> list[dict]:
     """The four targets of the issue, each judged on evsim's best applicable figure."""
-    sg, rows, cs = r["single"], r["batch"]["rows"], r["cold_start"]["first_run"]
-    big = max(rows, key=lambda b: b["ratio_vs_fastsim_loop"])
-    lean = min((b for b in rows if b["n"] > 1), key=lambda b: b["ns_per_step_per_core"])
+    sg, cs = r["single"], r["cold_start"]["first_run"]
     out = []
 
     def add(name, achieved, target, higher_better, unit, basis):
@@ -740,17 +751,22 @@ def headline(r: dict) -> list[dict]:
         TARGET_SINGLE_RATIO, True, "x", "cycle_run(spec, cycle, record=False)")
     add("single UDDS run vs FASTSim (bare kernel)", sg["kernel"]["ratio_vs_fastsim"],
         TARGET_SINGLE_RATIO, True, "x", "kernel run_trace, 1-row matrix")
-    add("batch throughput vs FASTSim loop", big["ratio_vs_fastsim_loop"], TARGET_BATCH_RATIO,
-        True, "x", f"kernel, N = {big['n']:,}")
-    rc = r["run_cycles"]
-    add("run_cycles end to end vs FASTSim loop", rc["ratio_vs_fastsim_loop"], TARGET_BATCH_RATIO,
-        True, "x", f"N = {rc['n']:,}, summaries included")
-    add("ns per vehicle-time-step per core (wall)", lean["ns_per_step_per_core"],
-        TARGET_NS_PER_CORE, False, "ns", f"kernel, N = {lean['n']:,}")
-    cpu = min((b for b in rows if b["n"] > 1), key=lambda b: b["ns_per_step_cpu_time"])
-    add("ns per vehicle-time-step per core, from CPU time (robust to a shared machine)",
-        cpu["ns_per_step_cpu_time"], TARGET_NS_PER_CORE, False, "ns",
-        f"kernel, N = {cpu['n']:,}, process CPU time / (N x steps)")
+    for bkey, rkey, car in (("batch_preset", "run_cycles_preset", "vf8-eco"),
+                            ("batch", "run_cycles", "FASTSim's car")):
+        rows = r[bkey]["rows"]
+        big = max(rows, key=lambda b: b["ratio_vs_fastsim_loop"])
+        lean = min((b for b in rows if b["n"] > 1), key=lambda b: b["ns_per_step_per_core"])
+        add(f"batch throughput vs FASTSim loop ({car})", big["ratio_vs_fastsim_loop"],
+            TARGET_BATCH_RATIO, True, "x", f"kernel, N = {big['n']:,}")
+        rc = r[rkey]
+        add(f"run_cycles end to end vs FASTSim loop ({car})", rc["ratio_vs_fastsim_loop"],
+            TARGET_BATCH_RATIO, True, "x", f"N = {rc['n']:,}, summaries included")
+        add(f"ns per vehicle-time-step per core, wall ({car})", lean["ns_per_step_per_core"],
+            TARGET_NS_PER_CORE, False, "ns", f"kernel, N = {lean['n']:,}")
+        cpu = min((b for b in rows if b["n"] > 1), key=lambda b: b["ns_per_step_cpu_time"])
+        add(f"ns per vehicle-time-step per core, from CPU time ({car})",
+            cpu["ns_per_step_cpu_time"], TARGET_NS_PER_CORE, False, "ns",
+            f"kernel, N = {cpu['n']:,}, process CPU time / (N x steps)")
     add("cold start, JIT cache warm", cs["process_wall_s"], TARGET_COLD_START_S, False, "s",
         f"fresh process: interpreter + import evsim + first cycle_run, median of "
         f"{cs['processes']}")
@@ -758,7 +774,7 @@ def headline(r: dict) -> list[dict]:
         f"{r['csv']['rows']:,} rows")
     if r.get("rss"):
         add("peak memory, run_cycles N = 100 000", r["rss"]["peak_rss_mb"], TARGET_RSS_MB, False,
-            "MB", "fresh process, ru_maxrss")
+            "MB", "fresh process, VmHWM")
     first = r["cold_start"]["cli_empty_cache"][0]
     add("whole compile on an empty cache", first["process_wall_s"], TARGET_COMPILE_S, False, "s",
         f"{first['command']}, fresh process")
@@ -821,6 +837,17 @@ def main(argv: list[str] | None = None) -> int:
         f"{rc['kernel_in_call_s']:.2f} s), {rc['vehicle_cycles_per_s']:,.0f} veh-cycles/s | "
         f"CPU share {rc['cpu_share']:.2f}, load {rc['loadavg'][0]}")
 
+    import evsim
+
+    log("\n3b. the same for the vf8-eco preset (pmsm motors and inverters: the vectorised "
+        "fast-mode kernel)")
+    preset = evsim.load_vehicle("vf8-eco")
+    bt_p = bench_batch(preset, cyc, ns, cores)
+    rc_p = bench_run_cycles(preset, cyc, 10_000)
+    log(f"  run_cycles end to end, N = 10,000: {rc_p['wall_s']:.2f} s (kernel "
+        f"{rc_p['kernel_in_call_s']:.2f} s), {rc_p['vehicle_cycles_per_s']:,.0f} veh-cycles/s | "
+        f"CPU share {rc_p['cpu_share']:.2f}, load {rc_p['loadavg'][0]}")
+
     log(f"\n4. a {CSV_ROWS:,}-row cycle CSV")
     cv = bench_csv(CSV_ROWS)
     log(f"  load_cycle: {cv['median_s']:.2f} s (median of {cv['repeats']}, "
@@ -868,7 +895,8 @@ def main(argv: list[str] | None = None) -> int:
 
     info["threading_layer"] = numba.threading_layer()
     results = {"thermal": th, "quick": args.quick, "vehicle": VEHICLE, "cycle": EVSIM_CYCLE,
-               "fastsim": fs, "single": sg, "batch": bt, "run_cycles": rc, "csv": cv, "rss": rss,
+               "fastsim": fs, "single": sg, "batch": bt, "run_cycles": rc, "batch_preset": bt_p,
+               "run_cycles_preset": rc_p, "csv": cv, "rss": rss,
                "cold_start": cs,
                "machine": info, "loadavg_start": load_start, "loadavg_end": loadavg(),
                "benchmark_wall_s": time.perf_counter() - t_start}

@@ -66,3 +66,146 @@ def test_a_changed_kernel_signature_falls_back_to_compiling_on_call(monkeypatch)
                         raising=False)
     warmup.ensure_compiled(None)
     assert evsim.accel_test("vf8-eco").status == "ok"
+
+
+# --- a cold compile spread over processes -----------------------------------------------------
+
+ALL = ["_trace_parallel", "_pedal_parallel", "fast_parallel", "fast_single"]
+
+
+def test_entry_points_sharing_step_functions_compile_together():
+    names = [d.__name__ for d, _sig in warmup._entry_points()]
+    assert sorted(names) == sorted(ALL)  # the groups below name every entry point
+    assert warmup._groups(ALL) == [["_trace_parallel", "_pedal_parallel"], ["fast_parallel"],
+                                   ["fast_single"]]
+    assert warmup._groups(["fast_single", "_pedal_parallel"]) == [["fast_single"],
+                                                                   ["_pedal_parallel"]]
+
+
+def test_compile_jobs_from_the_environment(monkeypatch):
+    for raw, jobs in (("3", 3), ("1", 1), ("0", 1), ("-2", 1), ("many", 1)):
+        monkeypatch.setenv("EVSIM_COMPILE_JOBS", raw)
+        assert warmup.compile_jobs() == jobs, raw
+    monkeypatch.delenv("EVSIM_COMPILE_JOBS")
+    assert warmup.compile_jobs() >= 1
+
+
+class _FakeDispatcher:
+    """Stands in for a numba dispatcher: records where it was compiled."""
+
+    def __init__(self, name, log, fail=None):
+        self.__name__, self.log, self.fail, self.overloads = name, log, fail, {}
+
+    def compile(self, sig):
+        if self.fail is not None:
+            raise self.fail
+        self.log.append(self.__name__)
+        self.overloads[tuple(sig)] = object()
+
+    def disable_compile(self):
+        pass
+
+
+def _fake_entries(monkeypatch, log, fail=None):
+    entries = [(_FakeDispatcher(n, log, fail if i == 0 else None), ("sig",))
+               for i, n in enumerate(ALL)]
+    monkeypatch.setattr(warmup, "_done", False)
+    monkeypatch.setattr(warmup, "_entry_points", lambda: entries)
+    monkeypatch.setattr(warmup, "_cached", lambda dispatcher, sig: False)
+    monkeypatch.setenv("EVSIM_COMPILE_JOBS", "4")
+    return entries
+
+
+def test_failed_helpers_leave_the_compile_to_this_process(monkeypatch):
+    # a helper that cannot run (here: an "interpreter" that exits 1 at once) costs nothing but
+    # time: this process compiles whatever is not in the cache
+    import sys
+
+    log: list[str] = []
+    _fake_entries(monkeypatch, log)
+    monkeypatch.setattr(sys, "executable", "/bin/false")
+    monkeypatch.setattr(warmup, "helper_exit_codes", {})
+    assert warmup.ensure_compiled(None) is True
+    assert sorted(log) == sorted(ALL)
+    assert warmup.helper_exit_codes == {"fast_parallel": 1, "fast_single": 1}
+
+
+def test_an_interrupted_compile_ends_its_helpers(monkeypatch, tmp_path):
+    import subprocess
+    import sys
+
+    import pytest
+
+    sleeper = tmp_path / "sleeper"
+    sleeper.write_text("#!/bin/sh\nexec sleep 60\n")
+    sleeper.chmod(0o755)
+    log: list[str] = []
+    _fake_entries(monkeypatch, log, fail=KeyboardInterrupt())
+    monkeypatch.setattr(sys, "executable", str(sleeper))
+    started: list[subprocess.Popen] = []
+    start = warmup._start_helpers
+
+    def spy(cold):
+        helpers = start(cold)
+        started.extend(helpers["procs"])
+        return helpers
+
+    monkeypatch.setattr(warmup, "_start_helpers", spy)
+    with pytest.raises(KeyboardInterrupt):  # Ctrl-C during this process's own compile
+        warmup.ensure_compiled(None)
+    assert len(started) == 2 and all(p.poll() is not None for p in started)  # none left
+
+
+def test_cold_compile_in_helper_processes_gives_the_same_kernels(tmp_path):
+    # the real thing, in fresh processes on an empty cache: two helpers compile the fast-mode
+    # kernels while the first process compiles the scalar loops; every entry point ends up in
+    # the cache, and the runs give the numbers this process gives
+    import json
+    import os
+    import subprocess
+    import sys
+
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "cache"), "EVSIM_COMPILE_JOBS": "2"}
+    script = (
+        "import io, json, evsim\n"
+        "from evsim import warmup\n"
+        "err = io.StringIO()\n"
+        "cold = warmup.ensure_compiled(err)\n"
+        "cached = all(warmup._cached(d, s) for d, s in warmup._entry_points())\n"
+        "wh = evsim.cycle_run('vf8-eco', 'udds', record=False).summary['battery_energy_wh']\n"
+        "acc = evsim.accel_test('vf8-eco').summary['t_0_100_s']\n"
+        "print(json.dumps({'cold': cold, 'cached': cached, 'codes': warmup.helper_exit_codes,\n"
+        "                  'note': err.getvalue(), 'wh': wh, 'acc': acc}))\n")
+    runs = [json.loads(subprocess.run([sys.executable, "-c", script], env=env, check=True,
+                                      capture_output=True, text=True).stdout)
+            for _ in range(2)]
+    first, second = runs
+    assert first["cold"] is True and first["note"].count("compiling the kernel once") == 1
+    assert first["codes"] == {"fast_parallel": 0, "fast_single": 0}
+    assert first["cached"] and second["cached"]
+    assert second["cold"] is False and second["codes"] == {}, runs  # loaded, nothing compiled
+    here_wh = evsim.cycle_run("vf8-eco", "udds", record=False).summary["battery_energy_wh"]
+    here_acc = evsim.accel_test("vf8-eco").summary["t_0_100_s"]
+    assert first["wh"] == second["wh"] == here_wh  # bit for bit
+    assert first["acc"] == second["acc"] == here_acc
+
+
+def test_kernel_import_marks_its_cache_folders_before_anything_compiles(tmp_path):
+    # the marker naming the sources a cache folder holds used to be written at the first import
+    # of evsim.simulate; a process that compiled before that (evsim.warmup, a compile helper)
+    # left its folder unmarked, and the import then removed everything it had just compiled
+    import os
+    import subprocess
+    import sys
+
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path)}
+    code = ("import evsim.kernel, evsim._numba_cache as n\n"
+            "print(n.source_key())\n"
+            "print('\\n'.join(sorted({os.path.dirname(f._index_path) for _, f in "
+            "n._index_files()})))\n")
+    out = subprocess.run([sys.executable, "-c", "import os\n" + code], env=env, check=True,
+                         capture_output=True, text=True).stdout.split()
+    key, folders = out[0], out[1:]
+    assert folders and all(f.startswith(str(tmp_path)) for f in folders)
+    for folder in folders:
+        assert os.path.exists(os.path.join(folder, f"evsim-sources-{key}")), folder

@@ -8,11 +8,20 @@ drives a cycle and one that runs a trip of the user's own arrays would each comp
 time loop. :func:`ensure_compiled` compiles each entry point for read-only inputs — a writable
 array converts to that type safely — and then stops further specialisation, so one compiled
 loop serves every call; on an empty cache it first says so on stderr.
+
+A cold compile is spread over processes when the machine has more than one core: numba
+compiles one function at a time per process (its compiler holds a lock, and most of the time is
+its own Python: type inference, inlining, lowering), so the entry points that share no step
+functions are compiled by helper processes into the same on-disk cache while this process
+compiles the first group, and this process then loads them from the cache. A helper that fails
+(or a cache it cannot write) costs nothing but time: whatever is still missing is compiled here.
+``EVSIM_COMPILE_JOBS=1`` keeps it all in this process.
 """
 
 from __future__ import annotations
 
 import os
+import subprocess
 import sys
 from typing import Any, TextIO
 
@@ -23,6 +32,10 @@ from typing import Any, TextIO
 #: functions lost their reference counting and the resolved step its second specialisation); the
 #: announcement quotes it.
 TYPICAL_COMPILE_S = 50
+#: Wall time [s] of the same cold compile spread over processes (:func:`compile_jobs` ≥ 2): 26.6 s
+#: on the same 2 cores (the scalar trace and pedal loops here, the two fast-mode widths in two
+#: helpers); with more cores the largest group, ≈ 20 s, bounds it.
+TYPICAL_PARALLEL_COMPILE_S = 27
 
 _done = False
 
@@ -86,22 +99,120 @@ def ensure_compiled(stream: TextIO | None = sys.stderr) -> bool:
     entries = _entry_points()
     cold = [(d, sig) for d, sig in entries if not _cached(d, sig)]
     if cold and stream is not None:
+        wait_s = TYPICAL_COMPILE_S if compile_jobs() < 2 else TYPICAL_PARALLEL_COMPILE_S
         try:
-            stream.write(f"evsim: compiling the kernel once (≈ {TYPICAL_COMPILE_S} s; later "
+            stream.write(f"evsim: compiling the kernel once (≈ {wait_s} s; later "
                          "runs start at once)…\n")
             stream.flush()
         except (OSError, ValueError):  # a closed or broken stream never stops the run
             pass
-    for dispatcher, sig in entries:
-        try:
-            if tuple(sig) not in dispatcher.overloads:
-                dispatcher.compile(sig)
-        except Exception:  # noqa: BLE001 - the kernel's arguments changed: let numba compile
-            continue  # on the first call, as it would without this module
-        # one specialisation serves every call: writable arrays convert to read-only ones
-        dispatcher.disable_compile()
+    helpers = _start_helpers(cold)
+    try:
+        for dispatcher, sig in entries:
+            try:
+                if tuple(sig) not in dispatcher.overloads:
+                    if helpers and dispatcher.__name__ in helpers["names"]:
+                        _wait(helpers)  # theirs: compiled there, loaded here from the cache
+                    dispatcher.compile(sig)
+            except Exception:  # noqa: BLE001 - the kernel's arguments changed: let numba
+                continue  # compile on the first call, as it would without this module
+            # one specialisation serves every call: writable arrays convert to read-only ones
+            dispatcher.disable_compile()
+    finally:
+        _stop(helpers)
     _done = True
     return bool(cold)
+
+
+#: Entry points that share step functions, compiled in the same process (every other entry
+#: point is a group of its own).
+COMPILE_GROUPS = (("_trace_parallel", "_pedal_parallel"),)
+
+
+def _groups(names: list[str]) -> list[list[str]]:
+    """``names`` in compile groups, in the order given."""
+    out: list[list[str]] = []
+    for name in names:
+        shared = next((g for g in COMPILE_GROUPS if name in g), None)
+        home = next((g for g in out if shared is not None and g[0] in shared), None)
+        if home is None:
+            out.append([name])
+        else:
+            home.append(name)
+    return out
+
+
+def compile_jobs() -> int:
+    """Processes a cold compile may use: ``EVSIM_COMPILE_JOBS`` if set, else the cores this
+    process may run on."""
+    raw = os.environ.get("EVSIM_COMPILE_JOBS", "").strip()
+    if raw:
+        try:
+            return max(1, int(raw))
+        except ValueError:
+            return 1
+    try:
+        return len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):  # not Linux
+        return os.cpu_count() or 1
+
+
+def _start_helpers(cold: list[tuple[Any, tuple]]) -> dict | None:
+    """Start a helper process for each cold compile group after the first (this process
+    compiles the first), at most :func:`compile_jobs` of them (one more process than cores:
+    the groups are unequal, and the smaller ones share a core). None if there are none."""
+    groups = _groups([d.__name__ for d, _sig in cold])
+    jobs = compile_jobs()
+    if jobs < 2 or len(groups) < 2:
+        return None
+    import evsim
+
+    home = os.path.dirname(os.path.dirname(os.path.abspath(evsim.__file__)))
+    env = dict(os.environ)
+    env["PYTHONPATH"] = os.pathsep.join([home] + [p for p in env.get("PYTHONPATH", "").split(
+        os.pathsep) if p])
+    env["EVSIM_COMPILE_JOBS"] = "1"
+    code = "import sys; from evsim import warmup; sys.exit(warmup._compile_named(sys.argv[1:]))"
+    procs, names, started = [], set(), []
+    for group in groups[1:jobs + 1]:
+        try:
+            procs.append(subprocess.Popen([sys.executable, "-c", code, *group], env=env,
+                                          stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
+                                          stderr=subprocess.DEVNULL))
+        except OSError:  # no process to spare: this process compiles the group itself
+            continue
+        names.update(group)
+        started.append(group)
+    return {"procs": procs, "names": names, "groups": started} if procs else None
+
+
+def _compile_named(names: list[str]) -> int:
+    """A helper process's job: compile the named entry points (into the on-disk cache)."""
+    for dispatcher, sig in _entry_points():
+        if dispatcher.__name__ in names:
+            dispatcher.compile(sig)
+    return 0
+
+
+#: Exit codes of the helper processes of this process's cold compile, by entry point (what a
+#: test or a curious user can check; empty when none ran).
+helper_exit_codes: dict[str, int] = {}
+
+
+def _wait(helpers: dict) -> None:
+    """Wait for every helper process to end (whatever its outcome)."""
+    for proc, group in zip(helpers["procs"], helpers["groups"], strict=True):
+        code = proc.wait()
+        helper_exit_codes.update({name: code for name in group})
+    helpers["names"] = set()  # nothing left to wait for
+
+
+def _stop(helpers: dict | None) -> None:
+    """End the helper processes still running (after an interruption or an error here)."""
+    for proc in (helpers or {}).get("procs", []):
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
 
 
 def compile_on_first_run(stream: TextIO | None = None) -> None:

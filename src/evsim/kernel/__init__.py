@@ -18,6 +18,7 @@ The module-level constants (``S_SPEED_MPS``, ``S_E_CHEMICAL``, …, ``R_TIME``, 
 
 from typing import TYPE_CHECKING
 
+from evsim import _numba_cache
 from evsim.kernel import layout as _layout
 from evsim.kernel.layout import (
     AMBIENT,
@@ -70,6 +71,14 @@ from evsim.kernel.step import (
 )
 
 globals().update(_layout.legacy_constants())  # S_* for every state slot, R_* short names
+
+# Cached code compiled from other sources is dropped (and a corrupt cache index removed) as soon
+# as the kernel's modules exist, before anything can compile them: the marker that says which
+# sources a cache folder holds is written here. Left to the first import of evsim.simulate, a
+# process that compiled first (evsim.warmup, a compile helper, a direct kernel call) found its
+# freshly written folder unmarked there and removed it (every later process compiled again).
+_numba_cache.drop_stale_caches()
+_numba_cache.repair_caches()
 
 __all__ = [
     "AMBIENT", "AUX", "AUX_POWER_W", "AXLE_FRONT", "AXLE_REAR", "BATTERY", "BATTERY_THERMAL",
