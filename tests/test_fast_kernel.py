@@ -44,7 +44,25 @@ def _specs() -> dict[str, evsim.VehicleSpec]:
         # the discharge and charge limits reached: the limit bisection, both ways
         "limited": eco.with_overrides({"battery.max_discharge_power_w": 40000.0,
                                        "battery.max_charge_current_a": 40.0}),
+        # FASTSim's model: a linear power curve on both axles, a constant generating efficiency,
+        # no inverter
+        "power-curve": eco.with_overrides({
+            "front_axle.motor.losses": CURVE, "rear_axle.motor.losses": CURVE,
+            "front_axle.inverter": {"model": "none"}, "rear_axle.inverter": {"model": "none"}}),
+        # a piecewise-constant curve (generating on the curve too) beside a pmsm rear motor
+        # with its inverter, limited so that the bisection runs through the curve
+        "step-curve+pmsm": eco.with_overrides({
+            "front_axle.motor.losses": {**CURVE, "interpolation": "step",
+                                        "regen_efficiency": None},
+            "battery.max_discharge_power_w": 60000.0}),
     }
+
+
+#: A power curve shaped like FASTSim's default BEV curve (power fraction, efficiency).
+CURVE = {"model": "power_curve",
+         "power_frac": [0.0, 0.02, 0.04, 0.06, 0.08, 0.1, 0.2, 0.4, 0.6, 0.8, 1.0],
+         "efficiency": [0.83, 0.85, 0.87, 0.89, 0.90, 0.91, 0.93, 0.94, 0.94, 0.93, 0.92],
+         "interpolation": "linear", "regen_efficiency": 0.88}
 
 
 def _matrix() -> tuple[list[str], np.ndarray]:
@@ -81,10 +99,24 @@ def test_presets_and_their_variants_take_the_vectorised_path():
     _, params = _matrix()
     assert fast.vector_capable(params).all()
     # the loss models the kernel does not cover stay on the scalar step
-    for kind in (motor.LOSS_MAP, motor.LOSS_POWER_CURVE, motor.LOSS_INDUCTION):
+    for kind in (motor.LOSS_MAP, motor.LOSS_INDUCTION):
         p = params[:1].copy()
         p[0, K.MOTOR_FRONT + motor.LOSS_KIND] = kind
         assert not fast.vector_capable(p)[0], kind
+    # and so do power curves it cannot write as sums of ramps: fewer than two points, or a
+    # linear curve with a repeated point (a piecewise-constant one may repeat)
+    curve = K.pack(_specs()["power-curve"])[None, :]
+    assert fast.vector_capable(curve)[0]
+    grid = K.MOTOR_FRONT + motor.TORQUE_GRID
+    for edit in ("one point", "repeated"):
+        q = curve.copy()
+        if edit == "one point":
+            q[0, K.MOTOR_FRONT + motor.N_TORQUE] = 1.0
+        else:
+            q[0, grid + 3] = q[0, grid + 2]
+        assert not fast.vector_capable(q)[0], edit
+        q[0, K.MOTOR_FRONT + motor.CURVE_STEP] = 1.0
+        assert fast.vector_capable(q)[0] == (edit == "repeated"), edit
     assert (params[:, K.INVERTER_FRONT + inverter.PRESENT] != 0.0).any()  # inverters covered
     # a battery table it cannot write as a sum of ramps: a repeated point (a step), or points a
     # denormal apart (the slope overflows)
@@ -107,6 +139,10 @@ def test_vectorised_kernel_matches_the_scalar_step(cycle_name):
     assert (ref[:, K.S_END_REASON] == K.END_BATTERY_EXHAUSTED).any()  # the floor is reached
     assert (ref[:, K.S_E_INVERTER_LOSS_FRONT] > 0.0).any()
     assert (ref[:, K.S_N_BATTERY_LIMIT] > 0.0).any() and (ref[:, K.S_N_REGEN_LIMIT] > 0.0).any()
+    # the power-curve rows take the curve's branches: limited (the bisection), generating
+    curve = [j for j, name in enumerate(names) if "curve" in name and "SOC 0.9" in name]
+    assert len(curve) == 2 and (ref[curve, K.S_E_REGEN_DC] > 0.0).all()
+    assert (ref[curve, K.S_N_BATTERY_LIMIT] > 0.0).any()
     bad = []
     for sl in STATE.slots:
         slot = sl.name

@@ -19,12 +19,13 @@ The motors' envelopes follow the bus voltage as in the scalar step (``U − R·I
 previous step's current kept in the state; ``evsim.kernel.step.bus_voltage_v``), evaluated
 after the OCV of the step, branch-free.
 
-It covers the analytic and pmsm loss models (:mod:`evsim.components.pmsm`, whose formulas it
-inlines), the separate inverter (:mod:`evsim.components.inverter`) and the fixed and axle-load
-splits; :func:`vector_capable` says which variants qualify (the others, and the forward mode, run
-the scalar step). A single run of such a variant uses this kernel too, compiled for a block of
-one lane (``fast_single``), so a batch row equals the single run of the same variant bit for
-bit.
+It covers the analytic, pmsm and power_curve loss models (the pmsm formulas are
+:mod:`evsim.components.pmsm`'s own, inlined; a power curve is a sum of ramps or steps, evaluated
+only in blocks that have one), the separate inverter (:mod:`evsim.components.inverter`) and the
+fixed and axle-load splits; :func:`vector_capable` says which variants qualify (the others,
+and the forward mode, run the scalar step). A single run of such a variant uses this kernel
+too, compiled for a block of one lane (``fast_single``), so a batch row equals the single run of
+the same variant bit for bit.
 """
 
 from __future__ import annotations
@@ -134,9 +135,21 @@ INV_RON = _F.add("inv_ron", "Ω", "inverter: device on-resistance")
 INV_KSW = _F.add("inv_ksw", "-", "inverter: switching coefficient")
 ENV_VSCALE = _F.add("env_vscale", "-", "1 if the envelope follows the bus voltage")
 ENV_UREF = _F.add("env_uref", "V", "bus voltage of the rated envelope (1 where fixed)")
+# the power_curve loss model: efficiency over P_mech/P_peak as a sum of ramps (linear curves) or
+# of steps (piecewise constant ones: x the step's point, width and slope 0)
+PC_ON = _F.add("pc_on", "-", "1 if the motor uses the power_curve loss model")
+PC_REGEN = _F.add("pc_regen", "-", "power curve: constant generating efficiency (0: the curve)")
+PC_Y0 = _F.add("pc_y0", "-", "power curve: efficiency at the first point")
+PC_X = _F.add("pc_x", "-", "power curve: segment starts (steps: the step's point)",
+              size=motor.TABLE_MAX)
+PC_WIDTH = _F.add("pc_width", "-", "power curve: segment widths (0 past the curve)",
+                  size=motor.TABLE_MAX)
+PC_SLOPE = _F.add("pc_slope", "-", "power curve: segment slopes", size=motor.TABLE_MAX)
+PC_RISE = _F.add("pc_rise", "-", "power curve, piecewise constant: the step (0 if linear)",
+                 size=motor.TABLE_MAX)
 AXLE_STRIDE = _F.size - PRESENT
 for _slot in list(_F)[PRESENT:]:  # the same per-axle constants for the rear axle
-    _F.add(_slot.name + "_rear", _slot.unit, _slot.doc + " (rear axle)")
+    _F.add(_slot.name + "_rear", _slot.unit, _slot.doc + " (rear axle)", size=_slot.size)
 B_R = _F.add("b_r", "Ω", "battery resistance")
 B_R_POS = _F.add("b_r_pos", "-", "1 if R > 0")
 B_INV_R = _F.add("b_inv_r", "1/Ω", "1/R (0 if R = 0)")
@@ -217,6 +230,10 @@ LR = _T.add("l_r", "W", "rear motor loss")
 GLR = _T.add("gl_r", "W", "rear gear loss")
 ILR = _T.add("il_r", "W", "rear inverter loss")
 PTERM = _T.add("p_term", "W", "resolved: battery terminal power")
+PC_FRAC_F = _T.add("pc_frac_f", "-", "front power curve: P_mech/P_peak")
+PC_FRAC_R = _T.add("pc_frac_r", "-", "rear power curve: P_mech/P_peak")
+PC_EFF_F = _T.add("pc_eff_f", "-", "front power curve: efficiency")
+PC_EFF_R = _T.add("pc_eff_r", "-", "rear power curve: efficiency")
 # the per-axle resolved values sit in this order after T_F and T_R (see _axle_power)
 assert (WWF, PMF, PEF, LF, GLF, ILF) == tuple(range(TF + 1, TF + 7))
 assert (WWR, PMR, PER, LR, GLR, ILR) == tuple(range(TR + 1, TR + 7))
@@ -253,10 +270,10 @@ _NO_NRT: dict[str, Any] = {**_JIT, **NO_REFCOUNT}
 
 
 def vector_capable(params: np.ndarray) -> np.ndarray:
-    """Per variant row: True if the vectorised fast kernel covers it (analytic or pmsm losses on
-    every present motor, with or without a separate inverter, a fixed or axle-load split, no
-    equivalent circuit, ambient or thermal model, and battery tables it can evaluate as sums of
-    ramps)."""
+    """Per variant row: True if the vectorised fast kernel covers it (analytic, pmsm or
+    power_curve losses on every present motor, with or without a separate inverter, a fixed or
+    axle-load split, no equivalent circuit, ambient or thermal model, and battery tables and
+    linear power curves it can evaluate as sums of ramps)."""
     return _capable_rows(np.ascontiguousarray(params, dtype=np.float64))
 
 
@@ -265,10 +282,10 @@ def _table_ok(p, b_n, b_x, b_y):
     """A table as a sum of ramps needs strictly increasing abscissae (a repeated point is a
     step) and finite slopes: points a denormal apart validate, but their slope overflows (the
     scalar step's interpolation handles them)."""
-    n = int(p[BATTERY + b_n])
+    n = int(p[b_n])
     for i in range(n - 1):
-        dx = p[BATTERY + b_x + i + 1] - p[BATTERY + b_x + i]
-        dy = p[BATTERY + b_y + i + 1] - p[BATTERY + b_y + i]
+        dx = p[b_x + i + 1] - p[b_x + i]
+        dy = p[b_y + i + 1] - p[b_y + i]
         if not (dx > 0.0 and math.isfinite(dy / dx)):
             return False
     return True
@@ -283,10 +300,16 @@ def _capable_rows(params):
         good = p[SPLIT + split.KIND] != split.OPTIMAL
         for bm in (MOTOR_FRONT, MOTOR_REAR):
             kind = p[bm + motor.LOSS_KIND]
+            curve = kind == motor.LOSS_POWER_CURVE and p[bm + motor.N_TORQUE] >= 2.0 and (
+                p[bm + motor.CURVE_STEP] != 0.0
+                or _table_ok(p, bm + motor.N_TORQUE, bm + motor.TORQUE_GRID,
+                             bm + motor.EFF_TABLE))
             good = good and (p[bm + motor.PRESENT] == 0.0 or kind == motor.LOSS_ANALYTIC
-                             or kind == motor.LOSS_PMSM)
-        good = good and _table_ok(p, battery.OCV_N, battery.OCV_SOC, battery.OCV_V)
-        good = good and _table_ok(p, battery.CHG_N, battery.CHG_SOC, battery.CHG_POWER_W)
+                             or kind == motor.LOSS_PMSM or curve)
+        b = BATTERY
+        good = good and _table_ok(p, b + battery.OCV_N, b + battery.OCV_SOC, b + battery.OCV_V)
+        good = good and _table_ok(p, b + battery.CHG_N, b + battery.CHG_SOC,
+                                  b + battery.CHG_POWER_W)
         # nor the equivalent circuit, the ambient and the thermal models
         good = good and p[BATTERY + battery.ECM_ON] == 0.0 and p[AMBIENT + ambient.PRESENT] == 0.0
         ok[i] = good
@@ -309,6 +332,32 @@ def _table_ramps(P, j, p, bx, by, n, x0, wid, slope, y0, nmax, W):
 
 
 @njit(inline="always", **_JIT)
+def _assemble_power_curve(P, j, o, p, bm, W):
+    """The lane's power curve of one axle (motor.loss_w's ``power_curve``): efficiency at
+    x = P_mech/P_peak as y_0 + Σ slope_i·clamp(x − x_i, 0, width_i) for a linear curve (clamped
+    at both ends, as motor._interp1), y_0 + Σ (y_i+1 − y_i)·[x ≥ x_i+1] for a piecewise
+    constant one (motor._step_lower); zeros past the curve and without the model."""
+    on = (p[bm + motor.PRESENT] != 0.0) & (p[bm + motor.LOSS_KIND] == motor.LOSS_POWER_CURVE)
+    n = int(p[bm + motor.N_TORQUE]) if on else 0
+    step = p[bm + motor.CURVE_STEP] != 0.0
+    xs = bm + motor.TORQUE_GRID
+    ys = bm + motor.EFF_TABLE
+    P[(PC_ON + o) * W + j] = 1.0 if on else 0.0
+    P[(PC_REGEN + o) * W + j] = p[bm + motor.REGEN_EFFICIENCY] if on else 0.0
+    P[(PC_Y0 + o) * W + j] = p[ys] if on else 0.0
+    for i in range(motor.TABLE_MAX):
+        ok = i + 1 < n
+        xa = p[xs + i] if ok else 0.0
+        xb = p[xs + i + 1] if ok else 0.0
+        rise = p[ys + i + 1] - p[ys + i] if ok else 0.0
+        ramp = ok & (not step)
+        P[(PC_X + o + i) * W + j] = (xa if ramp else xb) if ok else 0.0
+        P[(PC_WIDTH + o + i) * W + j] = xb - xa if ramp else 0.0
+        P[(PC_SLOPE + o + i) * W + j] = rise / (xb - xa) if ramp else 0.0
+        P[(PC_RISE + o + i) * W + j] = rise if ok & step else 0.0
+
+
+@njit(inline="always", **_JIT)
 def _assemble_losses(P, j, o, p, bm, bi, W):
     """The lane's motor-loss and inverter constants of one axle (``o``: the axle's offset).
 
@@ -328,6 +377,7 @@ def _assemble_losses(P, j, o, p, bm, bi, W):
     P[(PM_C_CU + o) * W + j] = p[bm + motor.PMSM_COPPER_W] if on else 0.0
     P[(PM_C_FE + o) * W + j] = p[bm + motor.PMSM_IRON_W] if on else 0.0
     P[(PM_K_LOAD + o) * W + j] = p[bm + motor.PMSM_LOAD_IRON] if on else 0.0
+    _assemble_power_curve(P, j, o, p, bm, W)
     inv = present & (p[bi + inverter.PRESENT] != 0.0)
     P[(INV_ON + o) * W + j] = 1.0 if inv else 0.0
     P[(INV_I_PK + o) * W + j] = p[bi + inverter.CURRENT_PEAK_A] if inv else 0.0
@@ -430,11 +480,70 @@ def _assemble(params, lanes, P, wt):
 
 @njit(**_JIT)
 def _segments(params, lanes, b_n):
-    """Largest number of table segments in use over the block's lanes."""
+    """Largest number of table segments in use over the block's lanes (the table's point count
+    at ``b_n`` of each row)."""
     n = 0
     for j in range(lanes.shape[0]):
-        n = max(n, int(params[lanes[j], BATTERY + b_n]) - 1)
+        n = max(n, int(params[lanes[j], b_n]) - 1)
     return n
+
+
+@njit(**_JIT)
+def _curve_segments(params, lanes):
+    """Largest number of power-curve segments over the block's motors (0: no power curve)."""
+    n = 0
+    for j in range(lanes.shape[0]):
+        p = params[lanes[j]]
+        for bm in (MOTOR_FRONT, MOTOR_REAR):
+            if p[bm + motor.PRESENT] != 0.0 and p[bm + motor.LOSS_KIND] == motor.LOSS_POWER_CURVE:
+                n = max(n, int(p[bm + motor.N_TORQUE]) - 1)
+    return n
+
+
+@njit(inline="always", **_JIT)
+def _power_curve_axle(P, T, o, base, frac, eff, n, W):
+    """The losses of one axle's power-curve motors (motor.loss_w, ``power_curve``), from the
+    torque and speed the block's resolved step left at T[base], T[base + 1]; the axle's loss
+    and electrical power replaced where the lane's motor uses the model (the others keep
+    theirs, bit for bit). The curve's sums run four segments per pass as in :func:`_ramps`."""
+    for j in range(W):
+        t = T[base * W + j]
+        p_mech = abs(t) * T[(base + 1) * W + j]
+        ppk = P[(P_PK + o) * W + j]
+        T[frac * W + j] = p_mech / ppk if ppk > 0.0 else 0.0
+        T[eff * W + j] = P[(PC_Y0 + o) * W + j]
+    passes = min((n + RAMP_CHUNK - 1) // RAMP_CHUNK, motor.TABLE_MAX // RAMP_CHUNK)
+    for c in range(passes):
+        i = c * RAMP_CHUNK
+        for j in range(W):
+            x = T[frac * W + j]
+            acc = T[eff * W + j]
+            acc += _curve_term(P, x, o + i, j, W)
+            acc += _curve_term(P, x, o + i + 1, j, W)
+            acc += _curve_term(P, x, o + i + 2, j, W)
+            acc += _curve_term(P, x, o + i + 3, j, W)
+            T[eff * W + j] = acc
+    for j in range(W):
+        on = P[(PC_ON + o) * W + j] != 0.0
+        t = T[base * W + j]
+        w = T[(base + 1) * W + j]
+        p_mech = abs(t) * w
+        motoring = t * w >= 0.0
+        regen = P[(PC_REGEN + o) * W + j]
+        e = regen if (not motoring) & (regen > 0.0) else T[eff * W + j]
+        loss = p_mech * (1.0 / e - 1.0) if motoring else p_mech * (1.0 - e)
+        loss = 0.0 if p_mech == 0.0 else loss
+        pe = T[(base + 2) * W + j] + loss + T[(base + 6) * W + j]  # T·ω + loss + inverter
+        T[(base + 4) * W + j] = loss if on else T[(base + 4) * W + j]
+        T[(base + 3) * W + j] = pe if on else T[(base + 3) * W + j]
+
+
+@njit(inline="always", **_JIT)
+def _curve_term(P, x, k, j, W):
+    """Segment ``k`` (axle offset included) of a lane's power curve at x: a ramp, or a step."""
+    return (P[(PC_SLOPE + k) * W + j] * min(max(x - P[(PC_X + k) * W + j], 0.0),
+                                            P[(PC_WIDTH + k) * W + j])
+            + P[(PC_RISE + k) * W + j] * (1.0 if x >= P[(PC_X + k) * W + j] else 0.0))
 
 
 @njit(inline="always", **_JIT)
@@ -567,7 +676,7 @@ def _count(X, j, flags, bit, n_i, t_i, t0, W):
 
 
 @njit(**_NO_NRT)
-def _resolve_lanes(P, X, T, dt, inv_dt, kscale, wt):
+def _resolve_lanes(P, X, T, dt, inv_dt, kscale, n_pc, wt):
     """The resolved step of every lane (see :func:`evsim.kernel.step.resolve`), branch-free.
 
     With ``kscale`` ≥ 0: axle forces k·F_base, friction F_fric,base + (1 − k)·take_up with
@@ -634,10 +743,18 @@ def _resolve_lanes(P, X, T, dt, inv_dt, kscale, wt):
         T[RROLL * W + j] = f_roll
         T[RGRADE * W + j] = f_grade
         T[PTERM * W + j] = p_term
+    if n_pc > 0:  # a block with power-curve motors: their losses, and P_term again
+        _power_curve_axle(P, T, 0, TF, PC_FRAC_F, PC_EFF_F, n_pc, W)
+        _power_curve_axle(P, T, AXLE_STRIDE, TR, PC_FRAC_R, PC_EFF_R, n_pc, W)
+        for j in range(W):
+            p_term = P[AUX_W * W + j]
+            p_term += T[PEF * W + j]
+            p_term += T[PER * W + j]
+            T[PTERM * W + j] = p_term
 
 
 @njit(**_NO_NRT)
-def _step_lanes(P, X, T, B, dt, target, c, sn, inv_c, n_ocv, n_chg, wt):
+def _step_lanes(P, X, T, B, dt, target, c, sn, inv_c, n_ocv, n_chg, n_pc, wt):
     """One fast-mode step of every live lane of the block."""
     W = len(wt)
     inv_dt = 1.0 / dt
@@ -786,7 +903,7 @@ def _step_lanes(P, X, T, B, dt, target, c, sn, inv_c, n_ocv, n_chg, wt):
         x = X[S.END_REASON * W + j]
         X[S.END_REASON * W + j] = END_BATTERY_EXHAUSTED if exhausted else x
         T[ALIVE * W + j] = 0.0 if exhausted else (1.0 if alive else 0.0)
-    _resolve_lanes(P, X, T, dt, inv_dt, AS_REQUESTED, wt)
+    _resolve_lanes(P, X, T, dt, inv_dt, AS_REQUESTED, n_pc, wt)
     # --- battery limits: which lanes scale, and how (step.scale_to_limit) ---
     n_limited = 0
     for j in range(W):
@@ -818,7 +935,7 @@ def _step_lanes(P, X, T, B, dt, target, c, sn, inv_c, n_ocv, n_chg, wt):
         T[KHI * W + j] = 1.0
         n_limited += 1 if need else 0
     if n_limited:
-        _bisect(P, X, T, B, dt, inv_dt, wt)
+        _bisect(P, X, T, B, dt, inv_dt, n_pc, wt)
     # --- accumulate (step.accumulate) and the trace statistics (step.note_trace) ---
     # Three lane loops rather than one: a single loop touching every accumulator has so many
     # distinct addresses that LLVM gives up grouping its run-time alias checks and leaves the
@@ -964,7 +1081,7 @@ def _step_lanes(P, X, T, B, dt, target, c, sn, inv_c, n_ocv, n_chg, wt):
 
 
 @njit(**_NO_NRT)
-def _bisect(P, X, T, B, dt, inv_dt, wt):
+def _bisect(P, X, T, B, dt, inv_dt, n_pc, wt):
     """Battery-limit scaling of the lanes marked BISECT: the k = 0 trial, then a fixed number of
     halvings over the whole block (step.scale_to_limit; lanes not marked keep their step)."""
     W = len(wt)
@@ -974,7 +1091,7 @@ def _bisect(P, X, T, B, dt, inv_dt, wt):
     for i in range(n):
         for j in range(W):
             B[(keep + i) * W + j] = T[RESOLVED[i] * W + j]
-    _resolve_lanes(P, X, T, dt, inv_dt, 0.0, wt)  # k = 0: no motor force
+    _resolve_lanes(P, X, T, dt, inv_dt, 0.0, n_pc, wt)  # k = 0: no motor force
     n_bisect = 0
     for j in range(W):
         mode = T[BISECT * W + j]
@@ -996,7 +1113,7 @@ def _bisect(P, X, T, B, dt, inv_dt, wt):
     if n_bisect == 0:
         return
     for _ in range(BISECTION_STEPS):
-        _resolve_lanes(P, X, T, dt, inv_dt, 1.0, wt)
+        _resolve_lanes(P, X, T, dt, inv_dt, 1.0, n_pc, wt)
         for j in range(W):
             on = T[BISECT * W + j] != 0.0
             ok = T[SIGN * W + j] * T[PTERM * W + j] <= T[LIMIT * W + j]
@@ -1097,8 +1214,9 @@ def _fast_block(params, state, time_s, speed_mps, grade, rec, n_record, lanes, n
         if v < n_record:
             initial_row(params[v], state[v], rec[v, 0])
             rec[v, 0, R.TARGET_SPEED_MPS] = speed_mps[0]
-    n_ocv = _segments(params, lanes, battery.OCV_N)
-    n_chg = _segments(params, lanes, battery.CHG_N)
+    n_ocv = _segments(params, lanes, BATTERY + battery.OCV_N)
+    n_chg = _segments(params, lanes, BATTERY + battery.CHG_N)
+    n_pc = _curve_segments(params, lanes)
     record = False
     for j in range(n_live):
         record = record or lanes[j] < n_record
@@ -1108,7 +1226,7 @@ def _fast_block(params, state, time_s, speed_mps, grade, rec, n_record, lanes, n
         c = 1.0 / math.sqrt(1.0 + g * g) if g != 0.0 else 1.0
         sn = g * c if g != 0.0 else 0.0
         _step_lanes(P, X, T, B, dt, speed_mps[k + 1], c, sn, math.sqrt(1.0 + g * g), n_ocv,
-                    n_chg, wt)
+                    n_chg, n_pc, wt)
         if record:
             _record_lanes(P, T, X, B, rec, lanes, n_live, n_record, k, speed_mps[k + 1], wt)
     for j in range(n_live):
