@@ -639,7 +639,7 @@ def results_table(r: dict) -> list[dict]:
                      "target": f">= {TARGET_SINGLE_RATIO:g}x",
                      "status": status(x["ratio_vs_fastsim"] >= TARGET_SINGLE_RATIO)})
     for bkey, rkey, car in (("batch_preset", "run_cycles_preset", "vf8-eco, vectorised"),
-                            ("batch", "run_cycles", "FASTSim's car, scalar step")):
+                            ("batch", "run_cycles", "FASTSim's car, power curve")):
         for b in r[bkey]["rows"]:
             rows.append({"metric": f"batch kernel ({car}) N = {b['n']:,} ({b['threads_used']} thr)",
                          "value": f"{b['vehicle_cycles_per_s']:,.0f} veh-cycles/s",

@@ -26,16 +26,16 @@ import sys
 from typing import Any, TextIO
 
 #: CPU time [s] the cold compile of every entry point took on the development machine (2
-#: cores, shared: 48–50 s with the vectorised fast-mode loop compiled for blocks of 16 and of 1 and
-#: the bus-voltage envelope, at a load average of 1 — 49.7 s once the constant block offsets no
-#: longer gave a specialisation each, 51.6 s before in the same session; 62 s before the step's
-#: functions lost their reference counting and the resolved step its second specialisation); the
-#: announcement quotes it.
-TYPICAL_COMPILE_S = 50
-#: Wall time [s] of the same cold compile spread over processes (:func:`compile_jobs` ≥ 2): 26.6 s
-#: on the same 2 cores (the scalar trace and pedal loops here, the two fast-mode widths in two
-#: helpers); with more cores the largest group, ≈ 20 s, bounds it.
-TYPICAL_PARALLEL_COMPILE_S = 27
+#: cores, shared; in one process): 48–50 s at a load average of 1 before the vectorised kernel
+#: took the power-curve model, ≈ 55 s since (62 s before the step's functions lost their
+#: reference counting and the resolved step its second specialisation); the announcement quotes
+#: it when the compile stays in one process.
+TYPICAL_COMPILE_S = 55
+#: Wall time [s] of the same cold compile spread over processes (:func:`compile_jobs` ≥ 2):
+#: 26.6 s on the same 2 cores, 29.2 s with the power-curve model in the vectorised kernel (the
+#: scalar trace and pedal loops here, the two fast-mode widths in two helpers); with more cores
+#: the largest group, ≈ 20 s, bounds it.
+TYPICAL_PARALLEL_COMPILE_S = 30
 
 _done = False
 
