@@ -26,16 +26,15 @@ import sys
 from typing import Any, TextIO
 
 #: CPU time [s] the cold compile of every entry point took on the development machine (2
-#: cores, shared; in one process): 48–50 s at a load average of 1 before the vectorised kernel
-#: took the power-curve model, ≈ 55 s since (62 s before the step's functions lost their
+#: cores, shared; in one process): 48–50 s at a load average of 1, 52.6 s of wall time with the
+#: power-curve model in the vectorised kernel (62 s before the step's functions lost their
 #: reference counting and the resolved step its second specialisation); the announcement quotes
 #: it when the compile stays in one process.
-TYPICAL_COMPILE_S = 55
+TYPICAL_COMPILE_S = 52
 #: Wall time [s] of the same cold compile spread over processes (:func:`compile_jobs` ≥ 2):
-#: 26.6 s on the same 2 cores, 29.2 s with the power-curve model in the vectorised kernel (the
-#: scalar trace and pedal loops here, the two fast-mode widths in two helpers); with more cores
-#: the largest group, ≈ 20 s, bounds it.
-TYPICAL_PARALLEL_COMPILE_S = 30
+#: 26.6–27.0 s on the same 2 cores (the scalar trace and pedal loops here, the two fast-mode
+#: widths in two helpers); with more cores the largest group, ≈ 20 s, bounds it.
+TYPICAL_PARALLEL_COMPILE_S = 27
 
 _done = False
 

@@ -500,7 +500,7 @@ def _curve_segments(params, lanes):
     return n
 
 
-@njit(inline="always", **_JIT)
+@njit(**_NO_NRT)
 def _power_curve_axle(P, T, o, base, frac, eff, n, W):
     """The losses of one axle's power-curve motors (motor.loss_w, ``power_curve``), from the
     torque and speed the block's resolved step left at T[base], T[base + 1]; the axle's loss
@@ -518,10 +518,8 @@ def _power_curve_axle(P, T, o, base, frac, eff, n, W):
         for j in range(W):
             x = T[frac * W + j]
             acc = T[eff * W + j]
-            acc += _curve_term(P, x, o + i, j, W)
-            acc += _curve_term(P, x, o + i + 1, j, W)
-            acc += _curve_term(P, x, o + i + 2, j, W)
-            acc += _curve_term(P, x, o + i + 3, j, W)
+            for q in range(RAMP_CHUNK):  # unrolled by LLVM: one inlining, not four
+                acc += _curve_term(P, x, o + i + q, j, W)
             T[eff * W + j] = acc
     for j in range(W):
         on = P[(PC_ON + o) * W + j] != 0.0
@@ -658,10 +656,8 @@ def _ramps(P, X, T, y, x0, slope, width, n, W):
             for j in range(W):
                 soc = X[S.SOC * W + j]
                 acc = T[y * W + j]
-                acc += _ramp(P, soc, i, x0, slope, width, j, W)
-                acc += _ramp(P, soc, i + 1, x0, slope, width, j, W)
-                acc += _ramp(P, soc, i + 2, x0, slope, width, j, W)
-                acc += _ramp(P, soc, i + 3, x0, slope, width, j, W)
+                for q in range(RAMP_CHUNK):  # unrolled by LLVM: one inlining, not four
+                    acc += _ramp(P, soc, i + q, x0, slope, width, j, W)
                 T[y * W + j] = acc
 
 
