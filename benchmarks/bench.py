@@ -763,7 +763,10 @@ def headline(r: dict) -> list[dict]:
             TARGET_BATCH_RATIO, True, "x", f"N = {rc['n']:,}, summaries included")
         add(f"ns per vehicle-time-step per core, wall ({car})", lean["ns_per_step_per_core"],
             TARGET_NS_PER_CORE, False, "ns", f"kernel, N = {lean['n']:,}")
-        cpu = min((b for b in rows if b["n"] > 1), key=lambda b: b["ns_per_step_cpu_time"])
+        # the N (10 000) where it was run: a short run of few blocks (N = 100) can read
+        # low here, its second thread's CPU time not all counted
+        cpu = next((b for b in rows if b["n"] == 10_000),
+                   min((b for b in rows if b["n"] > 1), key=lambda b: b["ns_per_step_cpu_time"]))
         add(f"ns per vehicle-time-step per core, from CPU time ({car})",
             cpu["ns_per_step_cpu_time"], TARGET_NS_PER_CORE, False, "ns",
             f"kernel, N = {cpu['n']:,}, process CPU time / (N x steps)")
