@@ -148,6 +148,8 @@ PC_SLOPE = _F.add("pc_slope", "-", "power curve: segment slopes", size=motor.TAB
 PC_RISE = _F.add("pc_rise", "-", "power curve, piecewise constant: the step (0 if linear)",
                  size=motor.TABLE_MAX)
 AXLE_STRIDE = _F.size - PRESENT
+#: Offsets of the front and the rear axle's constants from the per-axle fields above.
+FRONT, REAR = 0, AXLE_STRIDE
 for _slot in list(_F)[PRESENT:]:  # the same per-axle constants for the rear axle
     _F.add(_slot.name + "_rear", _slot.unit, _slot.doc + " (rear axle)", size=_slot.size)
 B_R = _F.add("b_r", "Ω", "battery resistance")
@@ -740,8 +742,9 @@ def _resolve_lanes(P, X, T, dt, inv_dt, kscale, n_pc, wt):
         T[RGRADE * W + j] = f_grade
         T[PTERM * W + j] = p_term
     if n_pc > 0:  # a block with power-curve motors: their losses, and P_term again
-        _power_curve_axle(P, T, 0, TF, PC_FRAC_F, PC_EFF_F, n_pc, W)
-        _power_curve_axle(P, T, AXLE_STRIDE, TR, PC_FRAC_R, PC_EFF_R, n_pc, W)
+        # int(): one compile for both axles, not one per literal offset (see kernel/step.py)
+        _power_curve_axle(P, T, int(FRONT), int(TF), int(PC_FRAC_F), int(PC_EFF_F), n_pc, W)
+        _power_curve_axle(P, T, int(REAR), int(TR), int(PC_FRAC_R), int(PC_EFF_R), n_pc, W)
         for j in range(W):
             p_term = P[AUX_W * W + j]
             p_term += T[PEF * W + j]
