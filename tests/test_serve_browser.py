@@ -180,19 +180,21 @@ def test_ambient_run_matches_the_library(browser, server):
     assert "hvac" in bars and "battery heater" in bars, bars
 
 
-def test_bad_ambient_is_reported_not_run(browser, server):
+def _error_after_run(browser, server, field: str, value: str) -> str:
+    """Open the page, set ``field`` to ``value``, press Run; the error box's text."""
     open_page(browser, server)
-    set_field(browser, "ambient_c", "500")
+    set_field(browser, field, value)
     browser.find_element(By.ID, "run").click()
     box = browser.find_element(By.ID, "error")
     wait(browser).until(EC.visibility_of(box))
-    assert "conditions: ambient_c = 500" in box.text and "[°C]" in box.text, box.text
+    return box.text
+
+
+def test_bad_ambient_is_reported_not_run(browser, server):
+    text = _error_after_run(browser, server, "ambient_c", "500")
+    assert "conditions: ambient_c = 500" in text and "[°C]" in text, text
 
 
 def test_invalid_edit_is_reported_not_run(browser, server):
-    open_page(browser, server)
-    set_field(browser, "param-battery.resistance_ohm", "-1")
-    browser.find_element(By.ID, "run").click()
-    box = browser.find_element(By.ID, "error")
-    wait(browser).until(EC.visibility_of(box))
-    assert "battery.resistance_ohm = -1" in box.text and "[Ω]" in box.text
+    text = _error_after_run(browser, server, "param-battery.resistance_ohm", "-1")
+    assert "battery.resistance_ohm = -1" in text and "[Ω]" in text
