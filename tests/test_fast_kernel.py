@@ -169,3 +169,28 @@ def test_a_single_run_equals_its_batch_row_bit_for_bit():
     for j in range(params.shape[0]):
         single, _ = _run(params[j:j + 1].copy(), cycle, True, False)
         np.testing.assert_array_equal(single[0], batch_state[j])
+
+
+def test_lanes_that_ended_keep_their_state_bit_for_bit():
+    # A lane whose battery runs out is saved when it ends and then runs on unobserved in its
+    # block (every update unconditional, no select keeping it frozen): its returned state must
+    # be the state at its end, and a lane that was done before the run must come back
+    # untouched, whatever its block's live lanes do.
+    _, params = _matrix()
+    cycle = evsim.load_cycle("udds")
+    first, _ = _run(params, cycle, True, False)
+    ended = first[:, K.S_DONE] != 0.0
+    assert ended.any() and (~ended).any()
+    assert (first[ended, K.S_TIME_S] < cycle.time_s[-1]).all()  # they ended within the cycle
+    # the same rows again, from where the first cycle left them (ended and live side by side)
+    again = first.copy()
+    args = (np.ascontiguousarray(cycle.time_s), np.ascontiguousarray(cycle.speed_mps),
+            np.ascontiguousarray(cycle.grade_frac[1:]))
+    K.run_trace(params, again, *args, 0.0, np.zeros((0, 1, K.NSIG)), 0)
+    np.testing.assert_array_equal(again[ended], first[ended])
+    assert (again[~ended, K.S_DISTANCE_M] > first[~ended, K.S_DISTANCE_M]).all()
+    # a lane's continuation is the same alone as beside the ended ones
+    for j in np.flatnonzero(~ended)[:3]:
+        alone = first[j:j + 1].copy()
+        K.run_trace(params[j:j + 1].copy(), alone, *args, 0.0, np.zeros((0, 1, K.NSIG)), 0)
+        np.testing.assert_array_equal(alone[0], again[j])

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -193,6 +195,20 @@ def test_gpx_written_and_read_back(tmp_path):
     assert back.n_fixes == tr.n_fixes
     np.testing.assert_allclose(back.time_s, tr.time_s - tr.time_s[0], atol=1e-6)
     np.testing.assert_allclose(back.lat_deg, tr.lat_deg, atol=1e-7)  # 7 decimals written
+
+
+def test_gpx_written_without_elevations_or_times(tmp_path):
+    # a track that has neither (a planned route read from a file without them) is written
+    # with neither, not refused or crashed on
+    tr = example_fixes(seed=3)
+    bare = dataclasses.replace(tr, elevation_m=None)
+    back = read_gpx(write_gpx(bare, tmp_path / "t.gpx"))
+    assert back.n_fixes == tr.n_fixes and back.elevation_m is None
+    route = dataclasses.replace(tr, time_s=None, elevation_m=None)
+    for planned in (True, False):
+        back = read_gpx(write_gpx(route, tmp_path / f"r{planned}.gpx", planned=planned))
+        assert back.time_s is None and back.elevation_m is None
+        np.testing.assert_allclose(back.lon_deg, tr.lon_deg, atol=1e-7)
 
 
 @pytest.mark.parametrize("text, match", [

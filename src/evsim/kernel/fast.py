@@ -7,8 +7,9 @@ packed SIMD:
   keeps its parameters, state and the step's intermediate values as flat arrays indexed
   ``field * W + lane``;
 - the time loop is outside, the lane loop innermost; every lane loop is branch-free (``min``,
-  ``max`` and conditional expressions that compile to selects), a lane that has ended is frozen by
-  a select rather than skipped;
+  ``max`` and conditional expressions that compile to selects), and every state update is
+  unconditional: a lane that ends is saved when it does and runs on unobserved (a select that
+  kept it frozen would compile to masked loads and stores, slow on some processors);
 - reciprocals and products the step would otherwise form every step (1/m_eff, g·η/r, r/(g·η),
   1/(3600·C), table slopes …) are formed once per block when its parameters are assembled;
 - piecewise-linear tables (OCV, charge power) are sums of clamped ramps over every segment, no
@@ -179,6 +180,9 @@ NFIELD = _F.size
 # --- the step's values per lane (scratch, and what a recording needs) ---
 _T = Declaration("fast-kernel lane values")
 ALIVE = _T.add("alive", "-", "1 while the lane runs this step")
+DIED = _T.add("died", "-", "1 if the lane ends in this step (its state is kept, see _end_lanes)")
+T0 = _T.add("t0", "s", "time at the step's start")
+SOC1 = _T.add("soc1", "-", "state of charge at the step's end")
 V0 = _T.add("v0", "m/s", "speed at the step's start")
 VM = _T.add("vm", "m/s", "mid-step speed estimate")
 OCV = _T.add("ocv", "V", "open-circuit voltage")
@@ -552,9 +556,9 @@ def _motor_loss(P, j, o, t, aw, W):
     torque ``t`` and speed magnitude ``aw`` (motor.loss_w, motor.current_frac): both models are
     evaluated, the lane's own is selected. The pmsm formulas are the component's own
     (:mod:`evsim.components.pmsm`, inlined), on the shape constants formed at assembly."""
+    p0 = P[(P0 + o) * W + j]  # loaded unconditionally (a load under a condition is masked)
     analytic = (P[(K_CU + o) * W + j] * t * t + P[(K_FE + o) * W + j] * aw
-                + P[(K_WI + o) * W + j] * aw * aw * aw
-                + (P[(P0 + o) * W + j] if t != 0.0 else 0.0))
+                + P[(K_WI + o) * W + j] * aw * aw * aw + (p0 if t != 0.0 else 0.0))
     iq, i_d, fw_ratio = pmsm.currents_shaped(abs(t), aw, P[(PM_INV_TP + o) * W + j],
                                              P[(PM_W_FW + o) * W + j], P[(PM_R2M1 + o) * W + j])
     cu, fe, me = pmsm.loss_parts_shaped(iq, i_d, fw_ratio, aw, P[(PM_INV_WB + o) * W + j],
@@ -663,16 +667,6 @@ def _ramps(P, X, T, y, x0, slope, width, n, W):
                 T[y * W + j] = acc
 
 
-@njit(inline="always", **_JIT)
-def _count(X, j, flags, bit, n_i, t_i, t0, W):
-    """Count a step at a limit and stamp the first (step.count_limit), as selects."""
-    on = (flags & bit) != 0
-    n = X[n_i * W + j]
-    X[n_i * W + j] = n + 1.0 if on else n
-    t = X[t_i * W + j]
-    X[t_i * W + j] = t0 if on & (n == 0.0) else t
-
-
 @njit(**_NO_NRT)
 def _resolve_lanes(P, X, T, dt, inv_dt, kscale, n_pc, wt):
     """The resolved step of every lane (see :func:`evsim.kernel.step.resolve`), branch-free.
@@ -753,7 +747,7 @@ def _resolve_lanes(P, X, T, dt, inv_dt, kscale, n_pc, wt):
 
 
 @njit(**_NO_NRT)
-def _step_lanes(P, X, T, B, dt, target, c, sn, inv_c, n_ocv, n_chg, n_pc, wt):
+def _step_lanes(P, X, T, B, F, dt, target, c, sn, inv_c, n_ocv, n_chg, n_pc, wt):
     """One fast-mode step of every live lane of the block."""
     W = len(wt)
     inv_dt = 1.0 / dt
@@ -778,7 +772,7 @@ def _step_lanes(P, X, T, B, dt, target, c, sn, inv_c, n_ocv, n_chg, n_pc, wt):
         wmax_r = P[(W_MAX + AXLE_STRIDE) * W + j]
         over = (((P[PRESENT * W + j] != 0.0) & (w_f > wmax_f))
                 | ((P[(PRESENT + AXLE_STRIDE) * W + j] != 0.0) & (w_r > wmax_r)))
-        flags = float(FLAG_OVERSPEED) if over else 0.0
+        flags = FLAG_OVERSPEED * np.float64(over)
         T[WF * W + j] = w_f
         T[WR * W + j] = w_r
         T[AERO * W + j] = f_aero
@@ -789,7 +783,7 @@ def _step_lanes(P, X, T, B, dt, target, c, sn, inv_c, n_ocv, n_chg, n_pc, wt):
         T[V0 * W + j] = v0
         T[VM * W + j] = vm
         T[FLAGS * W + j] = flags
-        T[ALIVE * W + j] = 1.0 if alive else 0.0
+        T[ALIVE * W + j] = np.float64(alive)
         T[OCV * W + j] = P[OCV_Y0 * W + j]
         T[PCHG * W + j] = P[CHG_Y0 * W + j]
     _ramps(P, X, T, OCV, OCV_X, OCV_SLOPE, OCV_WIDTH, n_ocv, W)  # OCV(SOC)
@@ -866,7 +860,8 @@ def _step_lanes(P, X, T, B, dt, target, c, sn, inv_c, n_ocv, n_chg, n_pc, wt):
         cap_f = min(fmax_f, mu * fz_f)
         cap_r = min(fmax_r, mu * fz_r)
         load_share = fz_f * (P[INV_M_G * W + j] * inv_c)  # F_z,f / (m·g·cos θ)
-        share = load_share if P[AXLE_LOAD_SPLIT * W + j] != 0.0 else P[SHARE * W + j]
+        fixed_share = P[SHARE * W + j]
+        share = load_share if P[AXLE_LOAD_SPLIT * W + j] != 0.0 else fixed_share
         t_front = min(f_req * share, cap_f)
         t_rear = min(f_req - t_front, cap_r)
         t_front = min(f_req - t_rear, cap_f)
@@ -888,7 +883,7 @@ def _step_lanes(P, X, T, B, dt, target, c, sn, inv_c, n_ocv, n_chg, n_pc, wt):
         b_rear = -regen - b_front if regen > 0.0 else 0.0
         driving = pedal >= 0.0
         flags = T[FLAGS * W + j]
-        flags = flags + FLAG_TRACTION_LIMIT if driving & grip else flags
+        flags = flags + FLAG_TRACTION_LIMIT * np.float64(driving & grip)
         T[FF * W + j] = t_front if driving else b_front
         T[FR * W + j] = t_rear if driving else b_rear
         T[FRIC * W + j] = 0.0 if driving else b_fric
@@ -897,11 +892,8 @@ def _step_lanes(P, X, T, B, dt, target, c, sn, inv_c, n_ocv, n_chg, n_pc, wt):
         T[PEDAL_RAW * W + j] = pedal_raw
         T[PDIS * W + j] = p_dis
         T[PCHG * W + j] = p_chg
-        x = X[S.DONE * W + j]
-        X[S.DONE * W + j] = 1.0 if exhausted else x
-        x = X[S.END_REASON * W + j]
-        X[S.END_REASON * W + j] = END_BATTERY_EXHAUSTED if exhausted else x
-        T[ALIVE * W + j] = 0.0 if exhausted else (1.0 if alive else 0.0)
+        T[DIED * W + j] = np.float64(exhausted)
+        T[ALIVE * W + j] = np.float64(alive & (not exhausted))
     _resolve_lanes(P, X, T, dt, inv_dt, AS_REQUESTED, n_pc, wt)
     # --- battery limits: which lanes scale, and how (step.scale_to_limit) ---
     n_limited = 0
@@ -920,8 +912,8 @@ def _step_lanes(P, X, T, B, dt, target, c, sn, inv_c, n_ocv, n_chg, n_pc, wt):
         lossy = (not over_dis) & (not over_chg) & (p_term > p_dis) & braking
         need = (over_dis | over_chg | lossy) & alive
         flags = T[FLAGS * W + j]
-        flags = flags + FLAG_BATTERY_LIMIT if over_dis | lossy else flags
-        flags = flags + FLAG_REGEN_LIMIT if over_chg else flags
+        flags = flags + FLAG_BATTERY_LIMIT * np.float64(over_dis | lossy)
+        flags = flags + FLAG_REGEN_LIMIT * np.float64(over_chg)
         T[FLAGS * W + j] = flags
         T[BISECT * W + j] = (1.0 if over_chg | over_dis else 0.5) if need else 0.0
         T[SIGN * W + j] = -1.0 if over_chg else 1.0
@@ -932,26 +924,27 @@ def _step_lanes(P, X, T, B, dt, target, c, sn, inv_c, n_ocv, n_chg, n_pc, wt):
         T[FRIC_BASE * W + j] = fric
         T[KLO * W + j] = 0.0
         T[KHI * W + j] = 1.0
-        n_limited += 1 if need else 0
+        n_limited += int(need)
     if n_limited:
         _bisect(P, X, T, B, dt, inv_dt, n_pc, wt)
     # --- accumulate (step.accumulate) and the trace statistics (step.note_trace) ---
-    # Three lane loops rather than one: a single loop touching every accumulator has so many
-    # distinct addresses that LLVM gives up grouping its run-time alias checks and leaves the
-    # loop scalar (measured: it was ≈ 40 % of the kernel's time). Each lane computes the same
-    # operations in the same order either way, so the results are unchanged bit for bit.
-    # B[0…3] carry the battery solve (current, terminal voltage, chemical power, loss) from
-    # the first loop to the others and to a recording.
+    # A lane that ends in this step (battery exhausted) has its state saved here, before any
+    # update, and runs on unobserved; the block's end restores it (_end_lanes, _fast_block).
+    # So every update below is unconditional: an update written as a select between the new
+    # and the stored value (a frozen lane keeping its state) is turned by LLVM into a masked
+    # load and store (vmaskmovpd), which are slow on some processors (measured on AMD Zen 3:
+    # the fast kernel spent about a third of its time in them).
+    n_died = 0
     for j in range(W):
         alive = T[ALIVE * W + j] != 0.0
+        out = T[PTERM * W + j] > T[PDIS * W + j]
+        died = (T[DIED * W + j] != 0.0) | (alive & out)
+        T[DIED * W + j] = np.float64(died)
+        T[ALIVE * W + j] = np.float64(alive & (not out))
+        n_died += int(died)
+        # the battery solve (as in step.accumulate); B[0…3] carry its current, terminal voltage,
+        # chemical power and loss to the loops below and to a recording
         p_term = T[PTERM * W + j]
-        out = p_term > T[PDIS * W + j]
-        x = X[S.DONE * W + j]
-        X[S.DONE * W + j] = 1.0 if alive & out else x
-        x = X[S.END_REASON * W + j]
-        X[S.END_REASON * W + j] = END_BATTERY_EXHAUSTED if alive & out else x
-        go = alive & (not out)
-        T[ALIVE * W + j] = 1.0 if go else 0.0
         soc = X[S.SOC * W + j]
         ocv = T[OCV * W + j]
         res = P[B_R * W + j]
@@ -965,13 +958,19 @@ def _step_lanes(P, X, T, B, dt, target, c, sn, inv_c, n_ocv, n_chg, n_pc, wt):
         i_chem = current * (inv_eff if current >= 0.0 else eff)
         soc1 = soc - i_chem * dt * P[B_INV_CAP_AS * W + j]
         soc1 = min(max(soc1, soc_min), soc_max) if soc1 != soc else soc1
-        X[S.SOC * W + j] = soc1 if go else soc
+        T[SOC1 * W + j] = soc1
         B[0 * W + j] = current
         B[1 * W + j] = v_term
         B[2 * W + j] = ocv * i_chem
         B[3 * W + j] = res * current * current + ocv * (i_chem - current)
+    if n_died:
+        _end_lanes(X, T, F, wt)
+    # Two lane loops of updates rather than one: a single loop touching every accumulator has
+    # so many distinct addresses that LLVM gives up grouping its run-time alias checks and
+    # leaves the loop scalar (measured: it was ≈ 40 % of the kernel's time). Each lane computes
+    # the same operations in the same order either way, so the results are unchanged bit for
+    # bit.
     for j in range(W):
-        go = T[ALIVE * W + j] != 0.0
         p_term = T[PTERM * W + j]
         p_chem = B[2 * W + j]
         v0 = T[V0 * W + j]
@@ -979,50 +978,28 @@ def _step_lanes(P, X, T, B, dt, target, c, sn, inv_c, n_ocv, n_chg, n_pc, wt):
         dx = 0.5 * (v0 + v1) * dt
         f_front = T[RF * W + j]
         f_rear = T[RR * W + j]
-        aux = P[AUX_W * W + j]
         pe_f = T[PEF * W + j]
         pe_r = T[PER * W + j]
-        # every update a select: a frozen lane keeps its state (even if its values are NaN)
-        x = X[S.E_CHEMICAL * W + j]
-        X[S.E_CHEMICAL * W + j] = x + p_chem * dt if go else x
-        x = X[S.E_TERMINAL * W + j]
-        X[S.E_TERMINAL * W + j] = x + p_term * dt if go else x
-        x = X[S.E_BATTERY_LOSS * W + j]
-        X[S.E_BATTERY_LOSS * W + j] = x + B[3 * W + j] * dt if go else x
-        x = X[S.E_AUX * W + j]
-        X[S.E_AUX * W + j] = x + aux * dt if go else x
-        x = X[S.E_MOTOR_LOSS_FRONT * W + j]
-        X[S.E_MOTOR_LOSS_FRONT * W + j] = x + T[LF * W + j] * dt if go else x
-        x = X[S.E_MOTOR_LOSS_REAR * W + j]
-        X[S.E_MOTOR_LOSS_REAR * W + j] = x + T[LR * W + j] * dt if go else x
-        x = X[S.E_GEAR_LOSS_FRONT * W + j]
-        X[S.E_GEAR_LOSS_FRONT * W + j] = x + T[GLF * W + j] * dt if go else x
-        x = X[S.E_GEAR_LOSS_REAR * W + j]
-        X[S.E_GEAR_LOSS_REAR * W + j] = x + T[GLR * W + j] * dt if go else x
-        x = X[S.E_INVERTER_LOSS_FRONT * W + j]
-        X[S.E_INVERTER_LOSS_FRONT * W + j] = x + T[ILF * W + j] * dt if go else x
-        x = X[S.E_INVERTER_LOSS_REAR * W + j]
-        X[S.E_INVERTER_LOSS_REAR * W + j] = x + T[ILR * W + j] * dt if go else x
-        x = X[S.E_AERO * W + j]
-        X[S.E_AERO * W + j] = x + T[RAERO * W + j] * dx if go else x
-        x = X[S.E_ROLLING * W + j]
-        X[S.E_ROLLING * W + j] = x + T[RROLL * W + j] * dx if go else x
-        x = X[S.E_GRADE * W + j]
-        X[S.E_GRADE * W + j] = x + T[RGRADE * W + j] * dx if go else x
-        x = X[S.E_FRICTION_BRAKE * W + j]
-        X[S.E_FRICTION_BRAKE * W + j] = x + T[RFRIC * W + j] * dx if go else x
-        x = X[S.E_REGEN_WHEEL * W + j]
-        regen_dx = (min(f_front, 0.0) + min(f_rear, 0.0)) * dx
-        X[S.E_REGEN_WHEEL * W + j] = x - regen_dx if go else x
-        x = X[S.E_TRACTION_WHEEL * W + j]
-        drive_dx = (max(f_front, 0.0) + max(f_rear, 0.0)) * dx
-        X[S.E_TRACTION_WHEEL * W + j] = x + drive_dx if go else x
-        x = X[S.E_REGEN_DC * W + j]
-        X[S.E_REGEN_DC * W + j] = x - (min(pe_f, 0.0) + min(pe_r, 0.0)) * dt if go else x
-        x = X[S.E_DISCHARGE * W + j]
-        X[S.E_DISCHARGE * W + j] = x + max(p_chem, 0.0) * dt if go else x
+        X[S.E_CHEMICAL * W + j] += p_chem * dt
+        X[S.E_TERMINAL * W + j] += p_term * dt
+        X[S.E_BATTERY_LOSS * W + j] += B[3 * W + j] * dt
+        X[S.E_AUX * W + j] += P[AUX_W * W + j] * dt
+        X[S.E_MOTOR_LOSS_FRONT * W + j] += T[LF * W + j] * dt
+        X[S.E_MOTOR_LOSS_REAR * W + j] += T[LR * W + j] * dt
+        X[S.E_GEAR_LOSS_FRONT * W + j] += T[GLF * W + j] * dt
+        X[S.E_GEAR_LOSS_REAR * W + j] += T[GLR * W + j] * dt
+        X[S.E_INVERTER_LOSS_FRONT * W + j] += T[ILF * W + j] * dt
+        X[S.E_INVERTER_LOSS_REAR * W + j] += T[ILR * W + j] * dt
+        X[S.E_AERO * W + j] += T[RAERO * W + j] * dx
+        X[S.E_ROLLING * W + j] += T[RROLL * W + j] * dx
+        X[S.E_GRADE * W + j] += T[RGRADE * W + j] * dx
+        X[S.E_FRICTION_BRAKE * W + j] += T[RFRIC * W + j] * dx
+        X[S.E_REGEN_WHEEL * W + j] -= (min(f_front, 0.0) + min(f_rear, 0.0)) * dx
+        X[S.E_TRACTION_WHEEL * W + j] += (max(f_front, 0.0) + max(f_rear, 0.0)) * dx
+        X[S.E_REGEN_DC * W + j] -= (min(pe_f, 0.0) + min(pe_r, 0.0)) * dt
+        X[S.E_DISCHARGE * W + j] += max(p_chem, 0.0) * dt
+    n_flagged = 0
     for j in range(W):
-        go = T[ALIVE * W + j] != 0.0
         p_term = T[PTERM * W + j]
         current = B[0 * W + j]
         v_term = B[1 * W + j]
@@ -1030,53 +1007,72 @@ def _step_lanes(P, X, T, B, dt, target, c, sn, inv_c, n_ocv, n_chg, n_pc, wt):
         v1 = T[V1 * W + j]
         dx = 0.5 * (v0 + v1) * dt
         t0 = X[S.TIME_S * W + j]
-        t1 = t0 + dt
-        x = X[S.CURRENT_MAX_A * W + j]
-        X[S.CURRENT_MAX_A * W + j] = max(x, current) if go else x
-        x = X[S.CURRENT_MIN_A * W + j]
-        X[S.CURRENT_MIN_A * W + j] = min(x, current) if go else x
-        x = X[S.VTERM_MIN_V * W + j]
-        X[S.VTERM_MIN_V * W + j] = min(x, v_term) if go else x
-        x = X[S.VTERM_MAX_V * W + j]
-        X[S.VTERM_MAX_V * W + j] = max(x, v_term) if go else x
-        x = X[S.POWER_MAX_W * W + j]
-        X[S.POWER_MAX_W * W + j] = max(x, p_term) if go else x
-        flags = int(T[FLAGS * W + j]) if go else 0
-        _count(X, j, flags, FLAG_BATTERY_LIMIT, S.N_BATTERY_LIMIT, S.T_BATTERY_LIMIT, t0, W)
-        _count(X, j, flags, FLAG_TRACTION_LIMIT, S.N_TRACTION_LIMIT, S.T_TRACTION_LIMIT, t0, W)
-        _count(X, j, flags, FLAG_OVERSPEED, S.N_OVERSPEED, S.T_OVERSPEED, t0, W)
-        _count(X, j, flags, FLAG_REGEN_LIMIT, S.N_REGEN_LIMIT, S.T_REGEN_LIMIT, t0, W)
-        x = X[S.CURRENT_LAST_A * W + j]
-        X[S.CURRENT_LAST_A * W + j] = current if go else x
-        x = X[S.SPEED_MPS * W + j]
-        X[S.SPEED_MPS * W + j] = v1 if go else x
-        x = X[S.DISTANCE_M * W + j]
-        X[S.DISTANCE_M * W + j] = x + dx if go else x
-        x = X[S.ACCEL_MPS2 * W + j]
-        X[S.ACCEL_MPS2 * W + j] = (v1 - v0) * inv_dt if go else x
-        x = X[S.TIME_S * W + j]
-        X[S.TIME_S * W + j] = t1 if go else x
-        x = X[S.N_STEPS * W + j]
-        X[S.N_STEPS * W + j] = x + 1.0 if go else x
+        T[T0 * W + j] = t0
+        X[S.CURRENT_MAX_A * W + j] = max(X[S.CURRENT_MAX_A * W + j], current)
+        X[S.CURRENT_MIN_A * W + j] = min(X[S.CURRENT_MIN_A * W + j], current)
+        X[S.VTERM_MIN_V * W + j] = min(X[S.VTERM_MIN_V * W + j], v_term)
+        X[S.VTERM_MAX_V * W + j] = max(X[S.VTERM_MAX_V * W + j], v_term)
+        X[S.POWER_MAX_W * W + j] = max(X[S.POWER_MAX_W * W + j], p_term)
+        pedal_raw = T[PEDAL_RAW * W + j]
+        sat = (pedal_raw > 1.0) | (pedal_raw < -1.0)
+        bits = int(T[FLAGS * W + j]) | (FLAG_PEDAL_SATURATED * int(sat))
+        n_flagged += int((bits != 0) & (T[ALIVE * W + j] != 0.0))
+        X[S.CURRENT_LAST_A * W + j] = current
+        X[S.SOC * W + j] = T[SOC1 * W + j]
+        X[S.SPEED_MPS * W + j] = v1
+        X[S.DISTANCE_M * W + j] += dx
+        X[S.ACCEL_MPS2 * W + j] = (v1 - v0) * inv_dt
+        X[S.TIME_S * W + j] = t0 + dt
+        X[S.N_STEPS * W + j] += 1.0
         # trace statistics
         miss = abs(target - v1)
-        x = X[S.MISS_MAX_MPS * W + j]
-        X[S.MISS_MAX_MPS * W + j] = max(x, miss) if go else x
-        x = X[S.MISS_SUMSQ * W + j]
-        X[S.MISS_SUMSQ * W + j] = x + miss * miss if go else x
-        x = X[S.MISS_N * W + j]
-        X[S.MISS_N * W + j] = x + 1.0 if go else x
-        x = X[S.TIME_OFF_TRACE_S * W + j]
-        X[S.TIME_OFF_TRACE_S * W + j] = x + dt if go & (miss > TRACE_TOLERANCE_MPS) else x
-        pedal_raw = T[PEDAL_RAW * W + j]
-        sat = go & ((pedal_raw > 1.0) | (pedal_raw < -1.0))
-        x = X[S.N_PEDAL_SATURATED * W + j]
-        first = sat & (x == 0.0)
-        X[S.N_PEDAL_SATURATED * W + j] = x + 1.0 if sat else x
-        x = X[S.T_PEDAL_SATURATED * W + j]
-        X[S.T_PEDAL_SATURATED * W + j] = t0 if first else x
+        X[S.MISS_MAX_MPS * W + j] = max(X[S.MISS_MAX_MPS * W + j], miss)
+        X[S.MISS_SUMSQ * W + j] += miss * miss
+        X[S.MISS_N * W + j] += 1.0
+        X[S.TIME_OFF_TRACE_S * W + j] += dt * np.float64(miss > TRACE_TOLERANCE_MPS)
         # what a recording needs, besides the lane values and B[0…3]
-        B[4 * W + j] = float(flags | (FLAG_PEDAL_SATURATED if sat else 0))
+        B[4 * W + j] = float(bits)
+    if n_flagged:
+        _count_limits(X, T, B, wt)
+
+
+#: (flag, step counter, first-time stamp) of every limit a run counts.
+_LIMITS = ((FLAG_BATTERY_LIMIT, S.N_BATTERY_LIMIT, S.T_BATTERY_LIMIT),
+           (FLAG_TRACTION_LIMIT, S.N_TRACTION_LIMIT, S.T_TRACTION_LIMIT),
+           (FLAG_OVERSPEED, S.N_OVERSPEED, S.T_OVERSPEED),
+           (FLAG_REGEN_LIMIT, S.N_REGEN_LIMIT, S.T_REGEN_LIMIT),
+           (FLAG_PEDAL_SATURATED, S.N_PEDAL_SATURATED, S.T_PEDAL_SATURATED))
+
+
+@njit(**_NO_NRT)
+def _count_limits(X, T, B, wt):
+    """Count the step for every limit a lane is at (its flags in B[4]) and stamp the first
+    time (the step's start) of each (step.count_limit, step.note_trace). Called only in a step
+    where some lane of the block is at a limit, which keeps these updates out of the common
+    path for one lane and many."""
+    W = len(wt)
+    for bit, n_i, t_i in _LIMITS:
+        for j in range(W):
+            on = (int(B[4 * W + j]) & bit) != 0
+            n = X[n_i * W + j]
+            X[n_i * W + j] = n + np.float64(on)
+            t = X[t_i * W + j]
+            X[t_i * W + j] = T[T0 * W + j] if on & (n == 0.0) else t
+
+
+@njit(**_NO_NRT)
+def _end_lanes(X, T, F, wt):
+    """Keep the state of the lanes that end in this step (battery exhausted) in ``F``, as it
+    was before the step, marked done; the lane runs on in X unobserved (not recorded, never
+    limiting the block) and :func:`_fast_block` returns ``F`` for it."""
+    W = len(wt)
+    for j in range(W):
+        if T[DIED * W + j] != 0.0:
+            for i in range(NSTATE):
+                F[i * W + j] = X[i * W + j]
+            F[S.DONE * W + j] = 1.0
+            F[S.END_REASON * W + j] = END_BATTERY_EXHAUSTED
+            X[S.DONE * W + j] = 1.0
 
 
 @njit(**_NO_NRT)
@@ -1195,7 +1191,10 @@ def _record_lanes(P, T, X, B, rec, lanes, n_live, n_record, k, target, wt):
 @njit(**_JIT)
 def _fast_block(params, state, time_s, speed_mps, grade, rec, n_record, lanes, n_live, wt):
     """Fast-mode run of the variant rows ``lanes`` [W] (the first ``n_live`` are real; the
-    rest repeat lane 0 and are frozen)."""
+    rest repeat lane 0, are marked done and never returned).
+
+    A lane done before the run, or ending during it, keeps its state in ``F`` (a copy of the
+    block's state, updated when a lane ends: :func:`_end_lanes`) and is returned from there."""
     W = len(wt)
     P = np.empty(NFIELD * W)
     X = np.empty(NSTATE * W)
@@ -1208,6 +1207,7 @@ def _fast_block(params, state, time_s, speed_mps, grade, rec, n_record, lanes, n
             X[i * W + j] = s[i]
         if j >= n_live:
             X[S.DONE * W + j] = 1.0
+    F = X.copy()
     for j in range(n_live):
         v = lanes[j]
         if v < n_record:
@@ -1224,14 +1224,15 @@ def _fast_block(params, state, time_s, speed_mps, grade, rec, n_record, lanes, n
         g = grade[k]
         c = 1.0 / math.sqrt(1.0 + g * g) if g != 0.0 else 1.0
         sn = g * c if g != 0.0 else 0.0
-        _step_lanes(P, X, T, B, dt, speed_mps[k + 1], c, sn, math.sqrt(1.0 + g * g), n_ocv,
+        _step_lanes(P, X, T, B, F, dt, speed_mps[k + 1], c, sn, math.sqrt(1.0 + g * g), n_ocv,
                     n_chg, n_pc, wt)
         if record:
             _record_lanes(P, T, X, B, rec, lanes, n_live, n_record, k, speed_mps[k + 1], wt)
     for j in range(n_live):
         s = state[lanes[j]]
+        kept = F if X[S.DONE * W + j] != 0.0 else X
         for i in range(NSTATE):
-            s[i] = X[i * W + j]
+            s[i] = kept[i * W + j]
 
 
 @njit(cache=True, parallel=True, error_model="numpy", fastmath=EXACT_MATH)

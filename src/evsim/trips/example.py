@@ -24,6 +24,7 @@ import datetime as _dt
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -169,6 +170,11 @@ def example_fixes(seed: int = SEED, truth: ExampleTruth | None = None,
                  lat_deg=lat[keep], lon_deg=lon[keep], elevation_m=ele[keep])
 
 
+def _elevation(h: Any) -> float | None:
+    """A fix's elevation for GPX [m, 0.1 m], or None for a track without elevations."""
+    return None if h is None else round(float(h), 1)
+
+
 def write_gpx(track, path: str | Path, planned: bool = False) -> Path:
     """Write a track as GPX 1.1: a ``<trk>`` with times, or (``planned``) a ``<rte>``."""
     import gpxpy.gpx
@@ -184,7 +190,7 @@ def write_gpx(track, path: str | Path, planned: bool = False) -> Path:
         gpx.routes.append(rte)
         for la, lo, h, _ in pts:
             rte.points.append(gpxpy.gpx.GPXRoutePoint(round(float(la), 7), round(float(lo), 7),
-                                                      elevation=round(float(h), 1)))
+                                                      elevation=_elevation(h)))
     else:
         trk = gpxpy.gpx.GPXTrack(name=track.name)
         seg = gpxpy.gpx.GPXTrackSegment()
@@ -192,8 +198,8 @@ def write_gpx(track, path: str | Path, planned: bool = False) -> Path:
         gpx.tracks.append(trk)
         for la, lo, h, t in pts:
             seg.points.append(gpxpy.gpx.GPXTrackPoint(
-                round(float(la), 7), round(float(lo), 7), elevation=round(float(h), 1),
-                time=START_TIME + _dt.timedelta(seconds=float(t))))
+                round(float(la), 7), round(float(lo), 7), elevation=_elevation(h),
+                time=None if t is None else START_TIME + _dt.timedelta(seconds=float(t))))
     path = Path(path)
     path.write_text(gpx.to_xml(version="1.1"), encoding="utf-8")
     return path
