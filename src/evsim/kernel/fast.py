@@ -507,39 +507,51 @@ def _curve_segments(params, lanes):
 
 
 @njit(**_NO_NRT)
-def _power_curve_axle(P, T, o, base, frac, eff, n, W):
+def _power_curve_axle(P, A, frac, eff, o, n, W):
     """The losses of one axle's power-curve motors (motor.loss_w, ``power_curve``), from the
-    torque and speed the block's resolved step left at T[base], T[base + 1]; the axle's loss
-    and electrical power replaced where the lane's motor uses the model (the others keep
-    theirs, bit for bit). The curve's sums run four segments per pass as in :func:`_ramps`."""
+    torque and speed the block's resolved step left in ``A`` (the axle's seven resolved
+    values, :func:`_axle_power`); the axle's loss and electrical power replaced where the
+    lane's motor uses the model (the others keep theirs, bit for bit). ``frac`` and ``eff`` [W]
+    take each lane's power fraction and efficiency. The curve's sums run four segments per
+    pass as in :func:`_ramps`.
+
+    ``A``, ``frac`` and ``eff`` are views of the lane values, passed apart so that LLVM can
+    separate them by run-time checks: as offsets into one array, known only at run time (one
+    compile for both axles), their loops were left scalar ("unsafe dependent memory
+    operations")."""
     for j in range(W):
-        t = T[base * W + j]
-        p_mech = abs(t) * T[(base + 1) * W + j]
+        p_mech = abs(A[j]) * A[W + j]
         ppk = P[(P_PK + o) * W + j]
-        T[frac * W + j] = p_mech / ppk if ppk > 0.0 else 0.0
-        T[eff * W + j] = P[(PC_Y0 + o) * W + j]
+        frac[j] = p_mech / ppk if ppk > 0.0 else 0.0
+        eff[j] = P[(PC_Y0 + o) * W + j]
     passes = min((n + RAMP_CHUNK - 1) // RAMP_CHUNK, motor.TABLE_MAX // RAMP_CHUNK)
     for c in range(passes):
         i = c * RAMP_CHUNK
         for j in range(W):
-            x = T[frac * W + j]
-            acc = T[eff * W + j]
+            x = frac[j]
+            acc = eff[j]
             for q in range(RAMP_CHUNK):  # unrolled by LLVM: one inlining, not four
                 acc += _curve_term(P, x, o + i + q, j, W)
-            T[eff * W + j] = acc
+            eff[j] = acc
+    # the new loss and electrical power go to frac and eff first, then to A: a select between
+    # a new value and the one stored where it goes compiles to a masked store (slow on some
+    # processors, see _step_lanes)
     for j in range(W):
         on = P[(PC_ON + o) * W + j] != 0.0
-        t = T[base * W + j]
-        w = T[(base + 1) * W + j]
+        t = A[j]
+        w = A[W + j]
         p_mech = abs(t) * w
         motoring = t * w >= 0.0
         regen = P[(PC_REGEN + o) * W + j]
-        e = regen if (not motoring) & (regen > 0.0) else T[eff * W + j]
+        e = regen if (not motoring) & (regen > 0.0) else eff[j]
         loss = p_mech * (1.0 / e - 1.0) if motoring else p_mech * (1.0 - e)
         loss = 0.0 if p_mech == 0.0 else loss
-        pe = T[(base + 2) * W + j] + loss + T[(base + 6) * W + j]  # T·ω + loss + inverter
-        T[(base + 4) * W + j] = loss if on else T[(base + 4) * W + j]
-        T[(base + 3) * W + j] = pe if on else T[(base + 3) * W + j]
+        pe = A[2 * W + j] + loss + A[6 * W + j]  # T·ω + loss + inverter
+        frac[j] = loss if on else A[4 * W + j]
+        eff[j] = pe if on else A[3 * W + j]
+    for j in range(W):
+        A[4 * W + j] = frac[j]
+        A[3 * W + j] = eff[j]
 
 
 @njit(inline="always", **_JIT)
@@ -737,8 +749,10 @@ def _resolve_lanes(P, X, T, dt, inv_dt, kscale, n_pc, wt):
         T[PTERM * W + j] = p_term
     if n_pc > 0:  # a block with power-curve motors: their losses, and P_term again
         # int(): one compile for both axles, not one per literal offset (see kernel/step.py)
-        _power_curve_axle(P, T, int(FRONT), int(TF), int(PC_FRAC_F), int(PC_EFF_F), n_pc, W)
-        _power_curve_axle(P, T, int(REAR), int(TR), int(PC_FRAC_R), int(PC_EFF_R), n_pc, W)
+        _power_curve_axle(P, T[TF * W:(TF + 7) * W], T[PC_FRAC_F * W:(PC_FRAC_F + 1) * W],
+                          T[PC_EFF_F * W:(PC_EFF_F + 1) * W], int(FRONT), n_pc, W)
+        _power_curve_axle(P, T[TR * W:(TR + 7) * W], T[PC_FRAC_R * W:(PC_FRAC_R + 1) * W],
+                          T[PC_EFF_R * W:(PC_EFF_R + 1) * W], int(REAR), n_pc, W)
         for j in range(W):
             p_term = P[AUX_W * W + j]
             p_term += T[PEF * W + j]
