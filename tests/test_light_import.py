@@ -1,4 +1,4 @@
-"""``import evsim`` and a run by name stay free of pandas, pyarrow and scipy.
+"""``import evsim`` and a run by name stay free of pandas, pyarrow and scipy's subpackages.
 
 A fresh process with a warm compile cache spends most of its first ``cycle_run`` on imports
 (issue 8: import + first run < 1 s). pandas (with the pyarrow it loads) and scipy are imported
@@ -45,11 +45,45 @@ def test_entry_modules_load_no_pandas_pyarrow_scipy_subpackages():
     assert _loaded_after(body) == ["scipy"]  # numba's import of the bare package only
 
 
-def test_cycle_run_by_name_loads_no_pandas_pyarrow():
-    # scipy is not checked here: numba's CPU target imports scipy.linalg (numba.np.arraymath
-    # looks for BLAS when it loads) the first time any compiled function is called
+def test_cycle_run_by_name_loads_no_pandas_pyarrow_scipy_subpackages():
+    # numba's NumPy implementations, loaded the first time any compiled function is called,
+    # probe for a BLAS by importing scipy.linalg; evsim lets them load without it
+    # (evsim._numba_start)
     loaded = _loaded_after("evsim.cycle_run('vf8-eco', 'udds', record=False)")
-    assert not {"pandas", "pyarrow", "scipy.optimize", "scipy.ndimage"} & set(loaded), loaded
+    assert loaded == ["scipy"], loaded
+
+
+def test_numba_linear_algebra_still_works_after_a_run():
+    # the deferred BLAS probe must not take numba's linear algebra from a user's own jitted
+    # code in the same process: np.dot and np.linalg compile and agree with NumPy, and SciPy's
+    # BLAS is imported then, when it is needed
+    body = """
+import numpy as np
+evsim.cycle_run('vf8-eco', 'udds', record=False)
+import numba.np.arraymath as arraymath
+from numba import njit
+assert 'scipy.linalg' not in sys.modules and arraymath._HAVE_BLAS is True
+assert 'scipy.linalg.cython_blas' not in sys.modules  # no placeholder left behind
+a = np.arange(1.0, 6.0)
+m = np.array([[2.0, 1.0], [1.0, 3.0]])
+assert njit(lambda x, y: np.dot(x, y))(a, a) == np.dot(a, a)
+assert np.allclose(njit(lambda x: np.linalg.inv(x))(m), np.linalg.inv(m))
+assert njit(lambda x: np.cov(x))(a) == np.cov(a)
+import scipy.linalg
+"""
+    assert "scipy.linalg" in _loaded_after(body)
+
+
+def test_blas_probe_untouched_when_scipy_linalg_came_first():
+    # a process that imported SciPy's linear algebra before evsim keeps numba's own probe
+    proc = subprocess.run([sys.executable, "-c",
+                           "import scipy.linalg, evsim\n"
+                           "from evsim._numba_start import defer_blas_probe\n"
+                           "evsim.cycle_run('vf8-eco', 'udds', record=False)\n"
+                           "import numba.np.arraymath as am\n"
+                           "assert am._HAVE_BLAS is True and not defer_blas_probe()\n"],
+                          capture_output=True, text=True, check=False)
+    assert proc.returncode == 0, proc.stderr
 
 
 def test_a_dataframe_still_brings_pandas():
