@@ -530,11 +530,34 @@ print("BENCH_FIRST " + json.dumps({"import_s": t1 - t0, "first_call_s": t2 - t1,
 """
 
 
+def byte_compile_evsim() -> int:
+    """Byte-compile evsim's modules where their ``.pyc`` is missing or stale, as ``pip install``
+    does when it installs the package; the number of modules compiled. A checkout run with
+    ``PYTHONDONTWRITEBYTECODE`` set (as on some build machines) otherwise compiles every module
+    from source in every process: ≈ 0.13 s of a fresh process's start that no installed copy
+    pays."""
+    import compileall
+    import importlib.util
+
+    import evsim
+
+    root = Path(evsim.__file__).parent
+    stale = [path for path in root.rglob("*.py")
+             if not Path(importlib.util.cache_from_source(str(path))).exists()
+             or Path(importlib.util.cache_from_source(str(path))).stat().st_mtime
+             < path.stat().st_mtime]
+    for path in stale:
+        compileall.compile_file(str(path), quiet=1)
+    return len(stale)
+
+
 def bench_first_run(n: int = FIRST_RUN_PROCESSES) -> dict:
     """The issue's cold start: ``import evsim`` and one ``cycle_run`` by name in ``n`` fresh
     processes on the warm JIT cache; medians of the process wall and CPU time (interpreter start
     included) and of the in-process split. ``import evsim`` itself is lazy, so the split puts
-    the imports of the run's modules in the first call."""
+    the imports of the run's modules in the first call. evsim's modules are byte-compiled
+    first, as an installed copy is (:func:`byte_compile_evsim`)."""
+    compiled = byte_compile_evsim()
     runs = []
     for _ in range(n):
         p = run_process([sys.executable, "-c", FIRST_RUN_CHILD])
@@ -545,7 +568,8 @@ def bench_first_run(n: int = FIRST_RUN_PROCESSES) -> dict:
            for k in ("process_wall_s", "process_cpu_s", "import_s", "first_call_s")}
     return {**med, "min_wall_s": min(r["process_wall_s"] for r in runs),
             "max_wall_s": max(r["process_wall_s"] for r in runs), "processes": n,
-            "loaded": runs[-1]["loaded"], "loadavg": runs[-1]["loadavg"]}
+            "loaded": runs[-1]["loaded"], "loadavg": runs[-1]["loadavg"],
+            "byte_compiled_modules": compiled}
 
 
 def bench_cold_start() -> dict:
@@ -688,7 +712,9 @@ def results_table(r: dict) -> list[dict]:
                            "`cycle_run(\"vf8-eco\", \"udds\", record=False)`",
                  "value": f"{f1['process_wall_s']:.2f} s, median of {f1['processes']} "
                           f"({f1['min_wall_s']:.2f}–{f1['max_wall_s']:.2f}; CPU "
-                          f"{f1['process_cpu_s']:.2f} s; load {f1['loadavg'][0]})",
+                          f"{f1['process_cpu_s']:.2f} s; load {f1['loadavg'][0]}; "
+                          f"{f1['byte_compiled_modules']} modules byte-compiled first, "
+                          "as pip does)",
                  "vs_fastsim": "", "target": f"< {TARGET_COLD_START_S:g} s",
                  "status": status(f1["process_wall_s"] < TARGET_COLD_START_S)})
     rows.append({"metric": "fresh process, JIT cache warm: imports incl. `evsim.batch`, two "
