@@ -496,14 +496,20 @@ def _segments(params, lanes, b_n):
 
 @njit(**_JIT)
 def _curve_segments(params, lanes):
-    """Largest number of power-curve segments over the block's motors (0: no power curve)."""
-    n = 0
+    """(front, rear): the largest number of power-curve segments over the block's motors on
+    each axle (0: no power curve there, and the axle's pass is skipped)."""
+    n_front = 0
+    n_rear = 0
     for j in range(lanes.shape[0]):
         p = params[lanes[j]]
         for bm in (MOTOR_FRONT, MOTOR_REAR):
             if p[bm + motor.PRESENT] != 0.0 and p[bm + motor.LOSS_KIND] == motor.LOSS_POWER_CURVE:
-                n = max(n, int(p[bm + motor.N_TORQUE]) - 1)
-    return n
+                n = int(p[bm + motor.N_TORQUE]) - 1
+                if bm == MOTOR_FRONT:
+                    n_front = max(n_front, n)
+                else:
+                    n_rear = max(n_rear, n)
+    return (n_front, n_rear)
 
 
 @njit(**_NO_NRT)
@@ -747,12 +753,14 @@ def _resolve_lanes(P, X, T, dt, inv_dt, kscale, n_pc, wt):
         T[RROLL * W + j] = f_roll
         T[RGRADE * W + j] = f_grade
         T[PTERM * W + j] = p_term
-    if n_pc > 0:  # a block with power-curve motors: their losses, and P_term again
+    if n_pc[0] + n_pc[1] > 0:  # a block with power-curve motors: their losses, P_term again
         # int(): one compile for both axles, not one per literal offset (see kernel/step.py)
-        _power_curve_axle(P, T[TF * W:(TF + 7) * W], T[PC_FRAC_F * W:(PC_FRAC_F + 1) * W],
-                          T[PC_EFF_F * W:(PC_EFF_F + 1) * W], int(FRONT), n_pc, W)
-        _power_curve_axle(P, T[TR * W:(TR + 7) * W], T[PC_FRAC_R * W:(PC_FRAC_R + 1) * W],
-                          T[PC_EFF_R * W:(PC_EFF_R + 1) * W], int(REAR), n_pc, W)
+        if n_pc[0] > 0:
+            _power_curve_axle(P, T[TF * W:(TF + 7) * W], T[PC_FRAC_F * W:(PC_FRAC_F + 1) * W],
+                              T[PC_EFF_F * W:(PC_EFF_F + 1) * W], int(FRONT), n_pc[0], W)
+        if n_pc[1] > 0:
+            _power_curve_axle(P, T[TR * W:(TR + 7) * W], T[PC_FRAC_R * W:(PC_FRAC_R + 1) * W],
+                              T[PC_EFF_R * W:(PC_EFF_R + 1) * W], int(REAR), n_pc[1], W)
         for j in range(W):
             p_term = P[AUX_W * W + j]
             p_term += T[PEF * W + j]
