@@ -25,16 +25,16 @@ import subprocess
 import sys
 from typing import Any, TextIO
 
-#: CPU time [s] the cold compile of every entry point took on the development machine (2
-#: cores, shared; in one process): 48–50 s at a load average of 1, 52.6 s of wall time with the
-#: power-curve model in the vectorised kernel (62 s before the step's functions lost their
-#: reference counting and the resolved step its second specialisation); the announcement quotes
-#: it when the compile stays in one process.
-TYPICAL_COMPILE_S = 52
+#: Time [s] the cold compile of every entry point took in one process on the development
+#: machines (2 shared cores): 52.6 s of wall time on a Sapphire-Rapids-class Xeon (48–50 s
+#: before the power-curve model joined the vectorised kernel, 62 s before the step's functions
+#: lost their reference counting), ≈ 72 s of CPU on a 2.45 GHz AMD Zen 3; the announcement
+#: quotes the range when the compile stays in one process.
+TYPICAL_COMPILE_S = (50, 75)
 #: Wall time [s] of the same cold compile spread over processes (:func:`compile_jobs` ≥ 2):
-#: 26.6–27.0 s on the same 2 cores (the scalar trace and pedal loops here, the two fast-mode
-#: widths in two helpers); with more cores the largest group, ≈ 20 s, bounds it.
-TYPICAL_PARALLEL_COMPILE_S = 27
+#: 26.6–27.0 s on the Xeon's 2 cores, 37–40 s on the Zen 3's (the scalar trace and pedal loops
+#: here, the two fast-mode widths in two helpers); with more cores the largest group bounds it.
+TYPICAL_PARALLEL_COMPILE_S = (25, 40)
 
 _done = False
 
@@ -98,9 +98,9 @@ def ensure_compiled(stream: TextIO | None = sys.stderr) -> bool:
     entries = _entry_points()
     cold = [(d, sig) for d, sig in entries if not _cached(d, sig)]
     if cold and stream is not None:
-        wait_s = TYPICAL_COMPILE_S if compile_jobs() < 2 else TYPICAL_PARALLEL_COMPILE_S
+        low, high = TYPICAL_COMPILE_S if compile_jobs() < 2 else TYPICAL_PARALLEL_COMPILE_S
         try:
-            stream.write(f"evsim: compiling the kernel once (≈ {wait_s} s; later "
+            stream.write(f"evsim: compiling the kernel once ({low}–{high} s; later "
                          "runs start at once)…\n")
             stream.flush()
         except (OSError, ValueError):  # a closed or broken stream never stops the run
