@@ -61,4 +61,10 @@ def run() -> None:
         _abort(say=False)
     # the command is done: a Ctrl-C during the interpreter's teardown changes nothing
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    # what the command built (numba's types and compiled libraries, the vehicle schema …) lives
+    # until the process ends: frozen, it is left out of the interpreter's final collection,
+    # which otherwise walks all of it (≈ 0.15 s of every command's exit, measured)
+    import gc
+
+    gc.freeze()
     sys.exit(code)
