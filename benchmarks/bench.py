@@ -541,11 +541,11 @@ def byte_compile_evsim() -> int:
 
     import evsim
 
-    root = Path(evsim.__file__).parent
-    stale = [path for path in root.rglob("*.py")
-             if not Path(importlib.util.cache_from_source(str(path))).exists()
-             or Path(importlib.util.cache_from_source(str(path))).stat().st_mtime
-             < path.stat().st_mtime]
+    def is_stale(path: Path) -> bool:
+        pyc = Path(importlib.util.cache_from_source(str(path)))
+        return not pyc.exists() or pyc.stat().st_mtime < path.stat().st_mtime
+
+    stale = [path for path in Path(evsim.__file__).parent.rglob("*.py") if is_stale(path)]
     for path in stale:
         compileall.compile_file(str(path), quiet=1)
     return len(stale)

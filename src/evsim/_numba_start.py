@@ -24,16 +24,16 @@ _ARRAYMATH = "numba.np.arraymath"
 
 
 def defer_blas_probe() -> bool:
-    """Import numba's array implementations without SciPy; True if this call did it."""
+    """Have numba load its implementations without importing SciPy's BLAS; True if this call
+    did it."""
     if _ARRAYMATH in sys.modules or _PROBE in sys.modules:
         return False
     from numba.core.registry import cpu_target
 
     sys.modules[_PROBE] = None  # type: ignore[assignment]
     try:
-        # numba's own first-use loading of its implementations, in its own order: importing
-        # numba.np.arraymath alone, ahead of the builtins, changes which implementation numba
-        # picks for some builtins (measured: a one-lane fast kernel twice as slow)
+        # numba's own first-use loading of its implementations, in its own order (rather than
+        # importing numba.np.arraymath alone, ahead of the modules numba loads before it)
         cpu_target.target_context.refresh()
     finally:
         if _PROBE in sys.modules and sys.modules[_PROBE] is None:
